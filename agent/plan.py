@@ -1,0 +1,144 @@
+"""Plan validation and canonicalisation (CONTRACTS §2).
+
+A plan is data: a list of steps `{op, target, tool?, region?, params?}`. It is
+checked against the skill registry and the scene's objects, never executed as
+code. `validate_steps` raises `PlanError` naming the key path (`steps[1].tool`)
+and the fix; `canonicalize` inserts the grasps that CONTRACTS §2 requires.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Iterable, Sequence
+
+from runtime.spec import ObjectSpec, Step
+from skills.registry import HANDLE_TYPES, OPS, SKILLS, canonical_op
+
+STEP_KEYS = ("op", "target", "tool", "region", "params")
+
+
+class PlanError(ValueError):
+    """A plan that cannot be run: `key` is the path in the plan, `fix` what to write."""
+
+    def __init__(self, key: str, problem: str, fix: str = "") -> None:
+        self.key, self.problem, self.fix = key, problem, fix
+        super().__init__(f"`{key}`: {problem}" + (f" {fix}" if fix else ""))
+
+
+def _ids(objects: Sequence[ObjectSpec]) -> dict[str, ObjectSpec]:
+    return {o.id: o for o in objects}
+
+
+def validate_step(raw: Any, i: int, objects: Sequence[ObjectSpec], key: str = "steps") -> Step:
+    """One raw mapping → Step, or PlanError at `steps[i]...`."""
+    where = f"{key}[{i}]"
+    if not isinstance(raw, dict):
+        raise PlanError(where, f"must be a mapping like {{op: grasp, target: cup}}, got {type(raw).__name__}")
+    unknown = [k for k in raw if k not in STEP_KEYS]
+    if unknown:
+        raise PlanError(f"{where}.{unknown[0]}", "is not a step key.",
+                        f"Use only {', '.join(STEP_KEYS)}.")
+    op_raw = raw.get("op")
+    if not isinstance(op_raw, str):
+        raise PlanError(f"{where}.op", "is missing or not a string.", f"Write one of: {', '.join(OPS)}.")
+    op = canonical_op(op_raw)
+    if op is None:
+        raise PlanError(f"{where}.op", f"`{op_raw}` is not a known operation.", f"Write one of: {', '.join(OPS)}.")
+    spec = SKILLS[op]
+    by_id = _ids(objects)
+    ids_hint = f"Scene ids: {', '.join(by_id) or '(none)'}."
+    target = raw.get("target")
+    if not isinstance(target, str) or not target:
+        raise PlanError(f"{where}.target", "is missing or not an object id.", ids_hint)
+    if target not in by_id:
+        raise PlanError(f"{where}.target", f"`{target}` is not an object in the scene.", ids_hint)
+    ttype = by_id[target].type
+    if ttype not in spec.target_types:
+        raise PlanError(f"{where}.target", f"`{op}` cannot act on `{target}` (a {ttype}).",
+                        f"Its target must be one of: {', '.join(spec.target_types)}.")
+    tool = raw.get("tool")
+    if spec.needs_tool:
+        if not isinstance(tool, str) or not tool:
+            raise PlanError(f"{where}.tool", f"`{op}` needs the held object as `tool`.", ids_hint)
+        if tool not in by_id:
+            raise PlanError(f"{where}.tool", f"`{tool}` is not an object in the scene.", ids_hint)
+        if tool == target:
+            raise PlanError(f"{where}.tool", "tool and target must be different objects.")
+        if by_id[tool].type not in spec.tool_types:
+            raise PlanError(f"{where}.tool", f"`{op}` cannot use `{tool}` (a {by_id[tool].type}) as its tool.",
+                            f"Its tool must be one of: {', '.join(spec.tool_types)}.")
+    elif tool is not None:
+        raise PlanError(f"{where}.tool", f"`{op}` is a single-object op: the gripper is the tool.",
+                        "Remove `tool`.")
+    region = raw.get("region")
+    if region is not None and not isinstance(region, str):
+        raise PlanError(f"{where}.region", "must be text such as \"door handle\".")
+    params = raw.get("params") or {}
+    if not isinstance(params, dict):
+        raise PlanError(f"{where}.params", "must be a mapping of parameter names to values.")
+    clean: dict[str, Any] = {}
+    for name, value in params.items():
+        p = spec.param(str(name))
+        if p is None:
+            names = ", ".join(q.name for q in spec.params) or "none"
+            raise PlanError(f"{where}.params.{name}", f"is not a parameter of `{op}`.", f"Parameters: {names}.")
+        if p.type is float:
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise PlanError(f"{where}.params.{name}", f"must be a finite number, got {value!r}.")
+            value = float(value)
+            if (p.low is not None and value < p.low) or (p.high is not None and value > p.high):
+                raise PlanError(f"{where}.params.{name}", f"must be in [{p.low}, {p.high}], got {value}.")
+        elif p.choices is not None and value not in p.choices:
+            raise PlanError(f"{where}.params.{name}", f"must be one of {', '.join(p.choices)}, got {value!r}.")
+        clean[p.name] = value
+    return Step(op=op, target=target, tool=tool if spec.needs_tool else None, region=region, params=clean)
+
+
+def validate_steps(raw: Any, objects: Sequence[ObjectSpec], key: str = "steps") -> list[Step]:
+    if not isinstance(raw, list) or not raw:
+        raise PlanError(key, "must be a non-empty list of steps like [{op: grasp, target: cup}].")
+    return [validate_step(r, i, objects, key) for i, r in enumerate(raw)]
+
+
+def _grasp_for(oid: str, objects: Sequence[ObjectSpec], region: str | None) -> Step:
+    obj = _ids(objects)[oid]
+    if region is None and obj.type in HANDLE_TYPES:
+        region = "handle"
+    return Step(op="grasp", target=oid, region=region)
+
+
+def canonicalize(steps: Iterable[Step], objects: Sequence[ObjectSpec]) -> list[Step]:
+    """Insert missing grasps (CONTRACTS §2) and drop redundant ones.
+
+    Tracks what is in the gripper: `grasp X` holds X; ops with `releases`
+    empty the hand. An op whose `holds` role is not in hand gets
+    `grasp(target=<it>, region=handle for handle types)` before it.
+    A grasp of what is already held is dropped.
+    """
+    out: list[Step] = []
+    held: str | None = None
+    for s in steps:
+        spec = SKILLS[s.op]
+        if s.op == "grasp":
+            if held == s.target:
+                continue
+            if s.region is None and _ids(objects)[s.target].type in HANDLE_TYPES:
+                s = Step("grasp", s.target, None, "handle", dict(s.params))
+            out.append(s)
+            held = s.target
+            continue
+        need = s.tool if spec.holds == "tool" else s.target if spec.holds == "target" else None
+        if need is not None and held != need:
+            out.append(_grasp_for(need, objects, spec.region if spec.holds == "target" else None))
+            held = need
+        out.append(s)
+        if spec.releases:
+            held = None
+    return out
+
+
+def plan_to_dict(steps: Sequence[Step], instruction: str | None = None) -> dict[str, Any]:
+    d: dict[str, Any] = {}
+    if instruction is not None:
+        d["instruction"] = instruction
+    d["steps"] = [s.to_dict() for s in steps]
+    return d

@@ -1,0 +1,80 @@
+"""Flow predictor interface and registry.
+
+A flow predictor maps an observation of the scene, the grounded tool/target
+query points and the instruction to the future positions of those queries —
+the motion affordance of the paper (§III-C). Everything here is in the world
+frame (metres) and knows nothing of the simulator, so the same predictors run
+on a real RGB-D camera.
+
+Shapes:
+  scene   (Ns, 6)   xyz + rgb in [0, 1]
+  tool    (Nt, 3)   tool-role query points (gripper points for single-object ops)
+  target  (Ng, 3)   target-role query points
+  flow    (Nq, T, 3) with Nq = Nt + Ng, tool rows first; flow[:, 0] is the
+          queries' current position, flow[:, t] their position t * dt_s later.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+HORIZON = 4  # frames per clip (paper: 4 frames over 1.5 s)
+CLIP_S = 1.5
+DT_S = CLIP_S / (HORIZON - 1)
+
+
+@dataclass
+class FlowQuery:
+    scene: np.ndarray  # (Ns, 6)
+    tool: np.ndarray  # (Nt, 3)
+    target: np.ndarray  # (Ng, 3)
+    text: str
+    op: str
+    params: dict[str, Any] = field(default_factory=dict)
+    # Optional geometric context a predictor may use (all from observation):
+    # "support_top_z": z of the surface under the target, "goal": (3,) etc.
+    context: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("tool", "target"):
+            a = getattr(self, name)
+            if a.ndim != 2 or a.shape[1] != 3:
+                raise ValueError(f"`{name}` must be (N, 3), got {a.shape}")
+        if self.scene.ndim != 2 or self.scene.shape[1] != 6:
+            raise ValueError(f"`scene` must be (Ns, 6), got {self.scene.shape}")
+
+    @property
+    def queries(self) -> np.ndarray:  # (Nq, 3), tool rows first
+        return np.concatenate([self.tool, self.target], axis=0)
+
+
+class FlowPredictor:
+    """Base class: `predict` returns (Nq, T, 3) absolute query positions."""
+
+    name = "base"
+    horizon = HORIZON
+    dt_s = DT_S
+
+    def predict(self, query: FlowQuery, seed: int = 0) -> np.ndarray:
+        raise NotImplementedError
+
+
+FLOWS: dict[str, Callable[..., FlowPredictor]] = {}
+
+
+def register_flow(name: str) -> Callable[[Callable[..., FlowPredictor]], Callable[..., FlowPredictor]]:
+    def deco(factory: Callable[..., FlowPredictor]) -> Callable[..., FlowPredictor]:
+        FLOWS[name] = factory
+        return factory
+
+    return deco
+
+
+def make_flow(name: str, **kwargs: Any) -> FlowPredictor:
+    from flow import keypoint  # noqa: F401  (registers the baseline)
+
+    if name not in FLOWS:
+        raise KeyError(f"unknown flow `{name}`; known: {', '.join(sorted(FLOWS))}")
+    return FLOWS[name](**kwargs)

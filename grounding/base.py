@@ -1,0 +1,101 @@
+"""Grounder interface and registry.
+
+A grounder turns one RGB-D observation and a text prompt into a 3D region of
+the scene (world frame). `oracle` reads the simulator's segmentation labels
+(privileged; for data generation and upper bounds only).
+
+Shapes and frames:
+  rgb    (H, W, 3) uint8
+  depth  (H, W) float32, metres along the camera z axis
+  seg    (H, W) int32 simulator labels — only `oracle` may read it
+  K      (3, 3) pinhole intrinsics
+  T_world_cam (4, 4) camera pose, OpenCV convention (x right, y down, z forward)
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+
+@dataclass
+class Observation:
+    rgb: np.ndarray
+    depth: np.ndarray
+    K: np.ndarray
+    T_world_cam: np.ndarray
+    sim_time_s: float = 0.0
+    seg: np.ndarray | None = None  # privileged
+    labels: dict[int, str] | None = None  # privileged: seg value → "<object id>" or "<id>/<part>"
+
+    def points(self, mask: np.ndarray | None = None, stride: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """Back-project valid depth pixels → world points (N, 3) and colours (N, 3) in [0, 1]."""
+        H, W = self.depth.shape
+        vs, us = np.mgrid[0:H:stride, 0:W:stride]
+        d = self.depth[vs, us]
+        ok = np.isfinite(d) & (d > 0)
+        if mask is not None:
+            ok &= mask[vs, us]
+        u, v, z = us[ok].astype(np.float64), vs[ok].astype(np.float64), d[ok].astype(np.float64)
+        fx, fy, cx, cy = self.K[0, 0], self.K[1, 1], self.K[0, 2], self.K[1, 2]
+        p_cam = np.stack([(u - cx) * z / fx, (v - cy) * z / fy, z], axis=1)  # (N, 3) camera frame
+        p_world = p_cam @ self.T_world_cam[:3, :3].T + self.T_world_cam[:3, 3]
+        rgb = self.rgb[vs, us][ok].astype(np.float32) / 255.0
+        return p_world.astype(np.float32), rgb
+
+    def scene_cloud(self, n: int = 2048, seed: int = 0) -> np.ndarray:
+        """(n, 6) xyz+rgb subsample of the whole view."""
+        p, c = self.points(stride=2)
+        rng = np.random.default_rng(seed)
+        idx = rng.choice(len(p), size=n, replace=len(p) < n) if len(p) else np.zeros(0, int)
+        return np.concatenate([p[idx], c[idx]], axis=1) if len(p) else np.zeros((0, 6), np.float32)
+
+
+@dataclass
+class Region:
+    """A grounded region: world points of the object (or part) the text names."""
+
+    object_id: str
+    part: str | None
+    points: np.ndarray  # (N, 3) world
+    colors: np.ndarray  # (N, 3) in [0, 1]
+    mask: np.ndarray  # (H, W) bool
+    score: float = 1.0
+    recovered: bool = False  # True when found by the fallback (object-level) prompt
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def centroid(self) -> np.ndarray:
+        return self.points.mean(axis=0)
+
+
+class GroundingError(RuntimeError):
+    pass
+
+
+class Grounder:
+    name = "base"
+
+    def ground(self, obs: Observation, object_id: str, text: str, part: str | None = None) -> Region:
+        """Find `text` (e.g. "red cup", part "handle") in `obs`; `object_id` is the plan's id."""
+        raise NotImplementedError
+
+
+GROUNDERS: dict[str, Callable[..., Grounder]] = {}
+
+
+def register_grounder(name: str) -> Callable[[Callable[..., Grounder]], Callable[..., Grounder]]:
+    def deco(factory: Callable[..., Grounder]) -> Callable[..., Grounder]:
+        GROUNDERS[name] = factory
+        return factory
+
+    return deco
+
+
+def make_grounder(name: str, **kwargs: Any) -> Grounder:
+    from grounding import oracle  # noqa: F401  (registers `oracle`)
+
+    if name not in GROUNDERS:
+        raise KeyError(f"unknown grounder `{name}`; known: {', '.join(sorted(GROUNDERS))}")
+    return GROUNDERS[name](**kwargs)

@@ -18,7 +18,7 @@ SCENARIO_VERSION = 1
 # overlap and reach checks.
 TYPE_SIZES: dict[str, dict[str, float]] = {
     "block": {"x": 0.045, "y": 0.045, "z": 0.045},
-    "cup": {"radius": 0.035, "height": 0.09, "wall": 0.005},
+    "cup": {"radius": 0.032, "height": 0.09, "wall": 0.005},
     "mug": {"radius": 0.04, "height": 0.09, "wall": 0.005, "handle": 0.035},
     "bowl": {"radius": 0.075, "height": 0.05, "wall": 0.006},
     "plate": {"radius": 0.09, "height": 0.015},

@@ -1,0 +1,253 @@
+"""Dataclass configs for the motion-affordance diffusion model (paper §III-C).
+
+`FlowConfig` bundles the model, diffusion, loss and training configs; each
+validates itself in `__post_init__`. Presets: `tiny` (tests, a few thousand
+parameters), `small` (quick CPU sanity runs), `default` (shipped model size).
+`FlowConfig.to_json()` / `FlowConfig.from_json()` round-trip through the
+safetensors checkpoint metadata.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from flow.base import HORIZON
+
+
+def _check(cond: bool, msg: str) -> None:
+    if not cond:
+        raise ValueError(msg)
+
+
+def _pos(name: str, v: float) -> None:
+    _check(v > 0, f"`{name}` must be > 0, got {v}")
+
+
+def _nonneg(name: str, v: float) -> None:
+    _check(v >= 0, f"`{name}` must be >= 0, got {v}")
+
+
+@dataclass
+class ModelConfig:
+    horizon: int = HORIZON  # T frames; m = T - 1 displacement steps
+    # PointNeXt encoder-decoder
+    width: int = 32  # stem embedding width (level 0)
+    stage_widths: tuple[int, ...] = (64, 128, 256)  # one set-abstraction stage each
+    stage_strides: tuple[int, ...] = (4, 4, 4)  # scene points kept per stage = N / stride
+    stage_blocks: tuple[int, ...] = (1, 1, 0)  # InvResMLP blocks after each SA stage
+    k_neighbors: int = 16
+    expansion: int = 2  # InvResMLP hidden = expansion * width
+    radius: float = 0.05  # relative-position scale of level 1 (m); doubles per stage
+    keep_queries: bool = True  # FPS always keeps the query anchors at every level
+    n_freqs: int = 6  # Fourier bands of gamma(q)
+    fourier_base: float = 0.02  # finest wavelength-ish scale (m) of gamma(q)
+    # text
+    text_encoder: str = "minilm"  # see flow.text.TEXT_ENCODERS
+    text_dim: int = 384
+    text_path: str = ""  # local weights for "clip"
+    fusion: str = "late"  # "late" (paper) | "early" (ablation)
+    d_cond: int = 128
+    # transformer denoiser
+    d_model: int = 64
+    n_heads: int = 4
+    n_layers: int = 2
+    ff_mult: int = 2
+    dropout: float = 0.0
+
+    def __post_init__(self) -> None:
+        self.stage_widths = tuple(int(v) for v in self.stage_widths)
+        self.stage_strides = tuple(int(v) for v in self.stage_strides)
+        self.stage_blocks = tuple(int(v) for v in self.stage_blocks)
+        _check(self.horizon >= 2, f"`horizon` must be >= 2, got {self.horizon}")
+        n = len(self.stage_widths)
+        _check(n >= 1, "`stage_widths` must name at least one stage")
+        _check(
+            len(self.stage_strides) == n and len(self.stage_blocks) == n,
+            f"`stage_widths`, `stage_strides` and `stage_blocks` must have the same length, "
+            f"got {n}, {len(self.stage_strides)} and {len(self.stage_blocks)}",
+        )
+        for s in self.stage_strides:
+            _check(s >= 1, f"`stage_strides` must be >= 1, got {self.stage_strides}")
+        for name in ("width", "k_neighbors", "expansion", "n_freqs", "text_dim", "d_cond",
+                     "d_model", "n_heads", "n_layers", "ff_mult"):
+            _pos(name, getattr(self, name))
+        _pos("radius", self.radius)
+        _pos("fourier_base", self.fourier_base)
+        _check(0.0 <= self.dropout < 1.0, f"`dropout` must be in [0, 1), got {self.dropout}")
+        _check(
+            self.d_model % self.n_heads == 0,
+            f"`d_model` must be divisible by `n_heads`, got {self.d_model} and {self.n_heads}",
+        )
+        _check(self.fusion in ("late", "early"), f"`fusion` must be 'late' or 'early', got {self.fusion!r}")
+
+    @property
+    def m(self) -> int:
+        return self.horizon - 1
+
+
+@dataclass
+class DiffusionConfig:
+    n_steps: int = 100  # K training diffusion steps
+    schedule: str = "cosine"  # "cosine" | "linear"
+    beta_start: float = 1e-4  # linear schedule only
+    beta_end: float = 2e-2
+    disp_scale: float = 0.05  # x_0 = (q^t - q^{t-1}) / disp_scale  (m)
+    sample_steps: int = 10  # DDIM steps at inference
+    n_samples: int = 10  # M samples per query set
+    eta: float = 0.0  # DDIM eta (0 = deterministic given x_K)
+    clip_x0: float = 6.0  # clamp of x̂_0 during sampling, normalised units (0 = off)
+    aggregate: str = "mean"  # "mean" | "medoid" over the M samples
+
+    def __post_init__(self) -> None:
+        _check(self.n_steps >= 2, f"`n_steps` must be >= 2, got {self.n_steps}")
+        _check(self.schedule in ("cosine", "linear"), f"`schedule` must be 'cosine' or 'linear', got {self.schedule!r}")
+        _check(
+            0 < self.beta_start < self.beta_end < 1,
+            f"`beta_start` < `beta_end` must lie in (0, 1), got {self.beta_start} and {self.beta_end}",
+        )
+        _pos("disp_scale", self.disp_scale)
+        _check(
+            1 <= self.sample_steps <= self.n_steps,
+            f"`sample_steps` must be in [1, n_steps={self.n_steps}], got {self.sample_steps}",
+        )
+        _check(self.n_samples >= 1, f"`n_samples` must be >= 1, got {self.n_samples}")
+        _nonneg("eta", self.eta)
+        _nonneg("clip_x0", self.clip_x0)
+        _check(self.aggregate in ("mean", "medoid"), f"`aggregate` must be 'mean' or 'medoid', got {self.aggregate!r}")
+
+
+@dataclass
+class LossConfig:
+    lambda_diff: float = 1.0
+    lambda_step: float = 0.5
+    lambda_acc: float = 0.5
+    acc_mix: float = 0.5  # λ in L_acc: (1-λ) mean_i r_i + λ Σ w_i r_i / Σ w_i
+    min_snr_gamma: float = 5.0  # α(k) = min(SNR(k), γ) / SNR(k); 0 disables (α = 1)
+    motion_weighting: bool = True  # w_i = g(mean_t |Δq_i^t|); False → w_i = 1 (ablation)
+    motion_beta: float = 4.0  # g(x) = 1 + motion_beta * x / motion_scale
+    motion_scale: float = 0.05  # m per step
+    robust: str = "huber"  # ρ: "huber" | "charbonnier" | "l2"
+    robust_delta: float = 1.0  # Huber δ / Charbonnier ε, normalised units
+    aux_snr_cap: float = 1.0  # L_step / L_acc of a sample weighted by min(SNR(k), cap)/cap; 0 = unweighted
+
+    def __post_init__(self) -> None:
+        for name in ("lambda_diff", "lambda_step", "lambda_acc", "min_snr_gamma", "motion_beta", "aux_snr_cap"):
+            _nonneg(name, getattr(self, name))
+        _check(0.0 <= self.acc_mix <= 1.0, f"`acc_mix` must be in [0, 1], got {self.acc_mix}")
+        _pos("motion_scale", self.motion_scale)
+        _pos("robust_delta", self.robust_delta)
+        _check(self.robust in ("huber", "charbonnier", "l2"), f"`robust` must be 'huber', 'charbonnier' or 'l2', got {self.robust!r}")
+        _check(self.lambda_diff + self.lambda_step + self.lambda_acc > 0, "at least one of the loss weights must be > 0")
+
+
+@dataclass
+class TrainConfig:
+    data: str = ""  # dataset root (manifest.json); "synthetic:N" builds make_synthetic(N)
+    out: str = "runs/flow.safetensors"
+    steps: int = 2000
+    batch_size: int = 8  # per process
+    lr: float = 1e-3
+    weight_decay: float = 1e-4
+    warmup: int = 100
+    grad_clip: float = 1.0
+    seed: int = 0
+    n_scene: int = 1024  # scene points per training sample (random subset)
+    n_query: int = 64  # queries per training sample (random subset, roles kept)
+    ckpt_every: int = 500  # steps between resume checkpoints (0 = only at the end)
+    log_every: int = 50
+    device: str = "auto"  # "auto" | "cpu" | "cuda"
+    num_workers: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("steps", "batch_size", "n_scene", "n_query", "log_every"):
+            _check(getattr(self, name) >= 1, f"`{name}` must be >= 1, got {getattr(self, name)}")
+        _pos("lr", self.lr)
+        for name in ("weight_decay", "warmup", "grad_clip", "ckpt_every", "num_workers"):
+            _nonneg(name, getattr(self, name))
+        _check(self.device in ("auto", "cpu", "cuda"), f"`device` must be 'auto', 'cpu' or 'cuda', got {self.device!r}")
+
+
+@dataclass
+class FlowConfig:
+    model: ModelConfig = field(default_factory=ModelConfig)
+    diffusion: DiffusionConfig = field(default_factory=DiffusionConfig)
+    loss: LossConfig = field(default_factory=LossConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)
+    name: str = "custom"
+
+    def __post_init__(self) -> None:
+        for key, cls in (("model", ModelConfig), ("diffusion", DiffusionConfig), ("loss", LossConfig), ("train", TrainConfig)):
+            v = getattr(self, key)
+            if isinstance(v, dict):
+                setattr(self, key, _from_dict(cls, v, key))
+            elif not isinstance(v, cls):
+                raise ValueError(f"`{key}` must be a {cls.__name__} or dict, got {type(v).__name__}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), sort_keys=True)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "FlowConfig":
+        return _from_dict(cls, d, "config")
+
+    @classmethod
+    def from_json(cls, s: str) -> "FlowConfig":
+        return cls.from_dict(json.loads(s))
+
+    def replace(self, **sections: dict[str, Any]) -> "FlowConfig":
+        """Copy with per-section overrides: cfg.replace(train={"steps": 10})."""
+        d = self.to_dict()
+        for sec, over in sections.items():
+            if sec == "name":
+                d["name"] = over
+                continue
+            if sec not in d:
+                raise ValueError(f"unknown config section `{sec}`")
+            for k in over:
+                if k not in d[sec]:
+                    raise ValueError(f"unknown field `{sec}.{k}`")
+            d[sec].update(over)
+        return FlowConfig.from_dict(d)
+
+
+def _from_dict(cls: type, d: dict[str, Any], where: str) -> Any:
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(d) - names)
+    if unknown:
+        raise ValueError(f"unknown field(s) in `{where}`: {', '.join(unknown)}")
+    return cls(**d)
+
+
+def preset(name: str) -> FlowConfig:
+    """`tiny` (tests), `small` (CPU sanity runs), `default` (shipped size)."""
+    if name == "tiny":
+        return FlowConfig(
+            name="tiny",
+            model=ModelConfig(width=8, stage_widths=(16, 16), stage_strides=(4, 4), stage_blocks=(1, 0),
+                              k_neighbors=8, n_freqs=2, text_encoder="hash", text_dim=16, d_cond=16,
+                              d_model=16, n_heads=2, n_layers=1, ff_mult=2),
+            diffusion=DiffusionConfig(n_steps=50, sample_steps=5, n_samples=4),
+            train=TrainConfig(steps=200, batch_size=4, lr=3e-3, warmup=10, n_scene=128, n_query=16,
+                              ckpt_every=0, log_every=50, data="synthetic:64"),
+        )
+    if name == "small":
+        return FlowConfig(
+            name="small",
+            model=ModelConfig(width=16, stage_widths=(32, 64), stage_strides=(4, 4), stage_blocks=(1, 1),
+                              k_neighbors=12, n_freqs=4, text_encoder="hash", text_dim=64, d_cond=64,
+                              d_model=48, n_heads=4, n_layers=2),
+            diffusion=DiffusionConfig(n_steps=100, sample_steps=8, n_samples=8),
+            train=TrainConfig(steps=1500, batch_size=8, lr=2e-3, warmup=50, n_scene=512, n_query=48,
+                              data="synthetic:512"),
+        )
+    if name == "default":
+        return FlowConfig(name="default")
+    raise KeyError(f"unknown preset `{name}`; known: tiny, small, default")
+
+
+PRESETS = ("tiny", "small", "default")

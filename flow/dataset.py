@@ -1,0 +1,278 @@
+"""Flow samples: shard reader/writer, synthetic generator, training view.
+
+A sample is a dict:
+  scene (Ns, 6) f32 xyz+rgb · tool (Nt, 3) f32 · target (Ng, 3) f32 ·
+  flow (Nq, T, 3) f32 absolute positions, flow[:, 0] == concat(tool, target) ·
+  text, op, episode, object_instance: str
+
+On disk (`write_dataset`): DIR/manifest.json
+  {"shards": ["shard_0000.npz", ...], "split": {"train": [i...], "val": [...], "test": [...]},
+   "n": N, "horizon": T}
+with split lists of global sample indices (shard order, then row order). Each
+shard is a numpy .npz with ragged arrays concatenated along axis 0 plus offsets:
+  scene (ΣNs, 6), scene_off (n+1,), tool (ΣNt, 3), tool_off, target (ΣNg, 3),
+  target_off, flow (ΣNq, T, 3) (rows follow tool_off + target_off), and
+  text / op / episode / object_instance as (n,) unicode arrays.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections import OrderedDict
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from flow.base import HORIZON
+
+STR_KEYS = ("text", "op", "episode", "object_instance")
+Sample = dict[str, Any]
+
+
+def check_sample(s: Sample) -> None:
+    nq = len(s["tool"]) + len(s["target"])
+    f = s["flow"]
+    if s["scene"].ndim != 2 or s["scene"].shape[1] != 6:
+        raise ValueError(f"`scene` must be (Ns, 6), got {s['scene'].shape}")
+    if f.ndim != 3 or f.shape[0] != nq or f.shape[2] != 3:
+        raise ValueError(f"`flow` must be (Nq={nq}, T, 3), got {f.shape}")
+    if not np.allclose(f[:, 0], np.concatenate([s["tool"], s["target"]]), atol=1e-5):
+        raise ValueError("`flow[:, 0]` must equal concat(tool, target)")
+
+
+def _ragged(arrs: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    off = np.zeros(len(arrs) + 1, dtype=np.int64)
+    off[1:] = np.cumsum([len(a) for a in arrs])
+    return np.concatenate(arrs, axis=0).astype(np.float32), off
+
+
+def write_dataset(samples: Sequence[Sample], root: str, split: dict[str, list[int]] | None = None,
+                  shard_size: int = 256) -> dict[str, Any]:
+    """Write shards + manifest.json under `root`; split defaults to `split_by_instance`."""
+    os.makedirs(root, exist_ok=True)
+    shards = []
+    for si in range(math.ceil(len(samples) / shard_size)):
+        chunk = samples[si * shard_size:(si + 1) * shard_size]
+        arrays: dict[str, np.ndarray] = {}
+        for key in ("scene", "tool", "target", "flow"):
+            for s in chunk:
+                check_sample(s)
+            arrays[key], arrays[key + "_off"] = _ragged([np.asarray(s[key]) for s in chunk])
+        for key in STR_KEYS:
+            arrays[key] = np.array([str(s[key]) for s in chunk])
+        name = f"shard_{si:04d}.npz"
+        np.savez(os.path.join(root, name), **arrays)
+        shards.append(name)
+    manifest = {"shards": shards, "split": split or split_by_instance(samples), "n": len(samples),
+                "horizon": int(samples[0]["flow"].shape[1]) if samples else HORIZON}
+    with open(os.path.join(root, "manifest.json"), "w") as f:
+        json.dump(manifest, f)
+    return manifest
+
+
+def split_by_instance(samples: Sequence[Sample], val: float = 0.1, test: float = 0.2, seed: int = 0) -> dict[str, list[int]]:
+    """Whole object instances go to val/test (held-out objects)."""
+    inst = sorted({s["object_instance"] for s in samples})
+    rng = np.random.default_rng(seed)
+    rng.shuffle(inst)
+    n_test = max(1, round(test * len(inst))) if len(inst) >= 3 else 0
+    n_val = max(1, round(val * len(inst))) if len(inst) >= 3 else 0
+    test_set, val_set = set(inst[:n_test]), set(inst[n_test:n_test + n_val])
+    out: dict[str, list[int]] = {"train": [], "val": [], "test": []}
+    for i, s in enumerate(samples):
+        o = s["object_instance"]
+        out["test" if o in test_set else "val" if o in val_set else "train"].append(i)
+    return out
+
+
+class FlowDataset(Dataset):
+    """Reads a `write_dataset` directory; item i of a split → sample dict (numpy)."""
+
+    def __init__(self, root: str, split: str | None = "train", cache_shards: int = 8) -> None:
+        with open(os.path.join(root, "manifest.json")) as f:
+            self.manifest = json.load(f)
+        self.root = root
+        self._cache: OrderedDict[int, dict[str, np.ndarray]] = OrderedDict()
+        self._cache_n = cache_shards
+        self._index: list[tuple[int, int]] = []  # global idx → (shard, row)
+        for si, name in enumerate(self.manifest["shards"]):
+            with np.load(os.path.join(root, name)) as z:
+                n = len(z["text"])
+            self._index += [(si, r) for r in range(n)]
+        if split is None:
+            self.indices = list(range(len(self._index)))
+        else:
+            if split not in self.manifest["split"]:
+                raise KeyError(f"unknown split `{split}`; known: {', '.join(self.manifest['split'])}")
+            self.indices = list(self.manifest["split"][split])
+
+    def _shard(self, si: int) -> dict[str, np.ndarray]:
+        if si not in self._cache:
+            with np.load(os.path.join(self.root, self.manifest["shards"][si])) as z:
+                self._cache[si] = {k: z[k] for k in z.files}
+            if len(self._cache) > self._cache_n:
+                self._cache.popitem(last=False)
+        self._cache.move_to_end(si)
+        return self._cache[si]
+
+    def __len__(self) -> int:
+        return len(self.indices)
+
+    def __getitem__(self, i: int) -> Sample:
+        si, r = self._index[self.indices[i]]
+        z = self._shard(si)
+        out: Sample = {}
+        for key in ("scene", "tool", "target"):
+            o = z[key + "_off"]
+            out[key] = z[key][o[r]:o[r + 1]]
+        qo = z["tool_off"][r] + z["target_off"][r]
+        out["flow"] = z["flow"][qo:qo + len(out["tool"]) + len(out["target"])]
+        for key in STR_KEYS:
+            out[key] = str(z[key][r])
+        return out
+
+
+# ----------------------------------------------------------------------------- synthetic data
+
+COLOURS = {"red": (0.85, 0.1, 0.1), "green": (0.1, 0.7, 0.2), "blue": (0.1, 0.2, 0.85), "yellow": (0.9, 0.85, 0.1)}
+DIRS = {"left": (0.0, 1.0), "right": (0.0, -1.0), "forward": (1.0, 0.0), "backward": (-1.0, 0.0)}
+OPS = ("pickup", "push", "pull", "open")
+
+
+def _box_points(rng: np.random.Generator, c: np.ndarray, size: np.ndarray, n: int) -> np.ndarray:
+    """n points on the top and four sides of an axis-aligned box resting on z = 0."""
+    face = rng.integers(0, 5, n)
+    u = rng.uniform(-0.5, 0.5, (n, 3)) * size
+    p = c + u
+    p[:, 2] = rng.uniform(0, size[2], n)
+    top = face == 0
+    p[top, 2] = size[2]
+    for f, (ax, sgn) in enumerate(((0, 1), (0, -1), (1, 1), (1, -1)), start=1):
+        sel = face == f
+        p[sel, ax] = c[ax] + sgn * size[ax] / 2
+    return p
+
+
+def make_synthetic(n: int, seed: int = 0, n_scene: int = 2048, n_tool: int = 16, n_target: int = 48,
+                   horizon: int = HORIZON, n_instances: int = 12) -> list[Sample]:
+    """Box scenes; the op (named in the text) moves the tool+target queries.
+
+    pickup: lift 0.10-0.15 m · push {left,right,forward,backward}: slide 0.08-0.15 m ·
+    pull: slide toward the camera (-x) 0.08-0.15 m · open: the lid (top-face
+    queries) and the gripper rotate 45-75° about the box's back top edge, the
+    side queries stay. Positions follow a linear profile plus 2 mm jitter.
+    """
+    rng = np.random.default_rng(seed)
+    inst_rng = np.random.default_rng(12345)
+    cnames = list(COLOURS)
+    instances = [(cnames[i % len(cnames)], inst_rng.uniform([0.05, 0.05, 0.04], [0.12, 0.12, 0.10]))
+                 for i in range(n_instances)]
+    out: list[Sample] = []
+    for i in range(n):
+        iid = int(rng.integers(n_instances))
+        colour, size = instances[iid]
+        offset = np.array([*rng.uniform(-0.3, 0.3, 2), 0.0])  # world placement of the workspace
+        c = offset + np.array([*rng.uniform(-0.1, 0.1, 2), 0.0])
+        # distractor of another colour
+        dcol = cnames[(cnames.index(colour) + 1 + int(rng.integers(len(cnames) - 1))) % len(cnames)]
+        dsize = rng.uniform([0.05, 0.05, 0.04], [0.12, 0.12, 0.10])
+        dc = c + np.array([*(rng.choice([-1, 1], 2) * rng.uniform(0.15, 0.22, 2)), 0.0])
+        n_tab = n_scene // 2
+        n_box = (n_scene - n_tab) // 2
+        tab = np.c_[offset[:2] + rng.uniform(-0.4, 0.4, (n_tab, 2)), np.zeros(n_tab)]
+        pts = [tab, _box_points(rng, c, size, n_box), _box_points(rng, dc, dsize, n_scene - n_tab - n_box)]
+        rgb = [np.full((n_tab, 3), 0.55), np.tile(COLOURS[colour], (n_box, 1)),
+               np.tile(COLOURS[dcol], (n_scene - n_tab - n_box, 1))]
+        scene = np.c_[np.concatenate(pts), np.clip(np.concatenate(rgb) + rng.normal(0, 0.03, (n_scene, 3)), 0, 1)]
+        target = _box_points(rng, c, size, n_target)
+        op = OPS[int(rng.integers(len(OPS)))]
+        top_z = size[2]
+        grip = lambda centre: centre + rng.normal(0, 0.008, (n_tool, 3))  # noqa: E731
+        frac = np.linspace(0.0, 1.0, horizon)
+        if op == "open":
+            tool = grip(c + np.array([size[0] / 2, 0, top_z + 0.01]))
+            hinge = c + np.array([-size[0] / 2, 0, top_z])
+            ang = np.deg2rad(rng.uniform(45, 75))
+            moving = np.r_[np.ones(n_tool, bool), target[:, 2] >= top_z - 1e-6]
+            q0 = np.concatenate([tool, target])
+            flow = np.repeat(q0[:, None], horizon, 1)
+            for t, f in enumerate(frac):
+                a = -ang * f  # rotate about +y at the hinge: front edge goes up
+                rot = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
+                flow[moving, t] = (q0[moving] - hinge) @ rot.T + hinge
+            text = f"open the lid of the {colour} box"
+        else:
+            if op == "pickup":
+                d = np.array([0, 0, rng.uniform(0.10, 0.15)])
+                tool = grip(c + np.array([0, 0, top_z + 0.01]))
+                text = f"pick up the {colour} box"
+            elif op == "push":
+                dname = list(DIRS)[int(rng.integers(len(DIRS)))]
+                u = np.array([*DIRS[dname], 0.0])
+                d = u * rng.uniform(0.08, 0.15)
+                tool = grip(c - u * (size.max() / 2 + 0.02) + np.array([0, 0, top_z / 2]))
+                text = f"push the {colour} box {dname}"
+            else:
+                d = np.array([-rng.uniform(0.08, 0.15), 0, 0])
+                tool = grip(c + np.array([0, 0, top_z + 0.01]))
+                text = f"pull the {colour} box toward you"
+            q0 = np.concatenate([tool, target])
+            flow = q0[:, None] + frac[None, :, None] * d
+        jitter = rng.normal(0, 0.002, flow.shape)
+        jitter[:, 0] = 0
+        flow = (flow + jitter).astype(np.float32)
+        out.append({"scene": scene.astype(np.float32), "tool": flow[:n_tool, 0].copy(), "target": flow[n_tool:, 0].copy(),
+                    "flow": flow, "text": text, "op": op, "episode": f"syn{seed}_{i // 4}",
+                    "object_instance": f"box{iid:02d}"})
+    return out
+
+
+# ----------------------------------------------------------------------------- training view
+
+def local_frame(queries: np.ndarray) -> np.ndarray:
+    """Origin of the network's frame: the queries' centroid (3,). Axes stay world-aligned."""
+    return queries.mean(0)
+
+
+class TrainView(Dataset):
+    """Fixed-size tensors for training: random scene / query subsets in the local frame.
+
+    item → scene (n_scene, 6), queries (n_query, 3), roles (n_query,) long,
+    x0 (n_query, m, 3) = Δq / disp_scale, text str.
+    """
+
+    def __init__(self, samples: Sequence[Sample] | Dataset, n_scene: int, n_query: int, disp_scale: float,
+                 seed: int = 0) -> None:
+        self.samples = samples
+        self.n_scene, self.n_query, self.disp_scale = n_scene, n_query, disp_scale
+        self.rng = np.random.default_rng(seed)
+
+    def __len__(self) -> int:
+        return len(self.samples)
+
+    def _pick(self, n: int, k: int) -> np.ndarray:
+        return np.sort(self.rng.choice(n, k, replace=n < k))
+
+    def __getitem__(self, i: int) -> dict[str, Any]:
+        s = self.samples[i]
+        flow = np.asarray(s["flow"], np.float32)  # (Nq, T, 3)
+        nt = len(s["tool"])
+        roles = (np.arange(len(flow)) >= nt).astype(np.int64)
+        qi = self._pick(len(flow), self.n_query)
+        flow, roles = flow[qi], roles[qi]
+        centre = local_frame(flow[:, 0])
+        scene = np.asarray(s["scene"], np.float32)[self._pick(len(s["scene"]), self.n_scene)].copy()
+        scene[:, :3] -= centre
+        return {"scene": torch.from_numpy(scene), "queries": torch.from_numpy(flow[:, 0] - centre),
+                "roles": torch.from_numpy(roles), "x0": torch.from_numpy(np.diff(flow, axis=1) / self.disp_scale),
+                "text": s["text"]}
+
+
+def collate(items: Iterable[dict[str, Any]]) -> dict[str, Any]:
+    items = list(items)
+    out: dict[str, Any] = {k: torch.stack([it[k] for it in items]) for k in ("scene", "queries", "roles", "x0")}
+    out["text"] = [it["text"] for it in items]
+    return out

@@ -1,0 +1,85 @@
+"""FlowNet: PointNeXt query features + text fusion + prefix-token transformer denoiser.
+
+  H_Q = PointNeXt(P, Q_tool, Q_target)|_Q              (B, Nq, C)
+  C   = Fuse(H_Q, z_l) = MLP([H_Q; z_l])                 (B, Nq, d_cond)   late fusion
+        (early fusion: z_l is added to every point embedding and C = MLP(H_Q))
+  per query: tokens [c_cond; x_k^1 .. x_k^m]             (B*Nq, m+1, d_model)
+        c_cond = W_c C + MLP(sinusoid(k)),  x_k^t token = W_x x_k^t + p_t
+  ε̂ = W_out(TransformerEncoder(tokens))[:, 1:]           (B*Nq, m, 3)
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import Tensor, nn
+
+from flow.config import ModelConfig
+from flow.model.pointnext import PointNeXtQuery
+
+
+def sinusoid(k: Tensor, dim: int) -> Tensor:
+    """k (B,) → (B, dim) transformer-style timestep embedding."""
+    half = dim // 2
+    freqs = torch.exp(-math.log(10000.0) * torch.arange(half, device=k.device, dtype=torch.float32) / half)
+    ang = k.float().unsqueeze(-1) * freqs
+    emb = torch.cat([ang.sin(), ang.cos()], dim=-1)
+    return nn.functional.pad(emb, (0, dim - 2 * half))
+
+
+class Denoiser(nn.Module):
+    """Transformer encoder over [c_cond; x_k^{1:m}], one sequence per query."""
+
+    def __init__(self, cfg: ModelConfig) -> None:
+        super().__init__()
+        d = cfg.d_model
+        self.cond_proj = nn.Linear(cfg.d_cond, d)
+        self.k_embed = nn.Sequential(nn.Linear(d, d), nn.GELU(), nn.Linear(d, d))
+        self.x_proj = nn.Linear(3, d)
+        self.pos = nn.Parameter(torch.randn(cfg.m, d) * 0.02)  # learned step position embedding
+        layer = nn.TransformerEncoderLayer(d, cfg.n_heads, cfg.ff_mult * d, cfg.dropout, activation="gelu",
+                                           batch_first=True, norm_first=True)
+        self.encoder = nn.TransformerEncoder(layer, cfg.n_layers, enable_nested_tensor=False)
+        self.norm = nn.LayerNorm(d)
+        self.out = nn.Linear(d, 3)
+        self.d = d
+
+    def forward(self, xk: Tensor, k: Tensor, cond: Tensor) -> Tensor:
+        """xk (S, m, 3), k (S,), cond (S, d_cond) → ε̂ (S, m, 3)."""
+        c = self.cond_proj(cond) + self.k_embed(sinusoid(k, self.d))  # (S, d)
+        x = self.x_proj(xk) + self.pos  # (S, m, d)
+        h = self.encoder(torch.cat([c.unsqueeze(1), x], dim=1))  # (S, m+1, d)
+        return self.out(self.norm(h[:, 1:]))
+
+
+class FlowNet(nn.Module):
+    def __init__(self, cfg: ModelConfig) -> None:
+        super().__init__()
+        self.cfg = cfg
+        self.encoder = PointNeXtQuery(cfg)
+        c_in = self.encoder.out_dim + (cfg.text_dim if cfg.fusion == "late" else 0)
+        self.fuse = nn.Sequential(nn.Linear(c_in, cfg.d_cond), nn.GELU(), nn.Linear(cfg.d_cond, cfg.d_cond))
+        self.denoiser = Denoiser(cfg)
+
+    def condition(self, scene: Tensor, queries: Tensor, roles: Tensor, text: Tensor) -> Tensor:
+        """scene (B, Ns, 6), queries (B, Nq, 3), roles (B, Nq), text (B, D) → C (B, Nq, d_cond)."""
+        if text.shape[-1] != self.cfg.text_dim:
+            raise ValueError(f"text embedding has dim {text.shape[-1]}, the model expects `text_dim`={self.cfg.text_dim}")
+        hq = self.encoder.query_features(scene, queries, roles, text if self.cfg.fusion == "early" else None)
+        if self.cfg.fusion == "late":
+            hq = torch.cat([hq, text.unsqueeze(1).expand(-1, hq.shape[1], -1)], dim=-1)
+        return self.fuse(hq)
+
+    def eps(self, xk: Tensor, k: Tensor, cond: Tensor) -> Tensor:
+        """xk (B, Nq, m, 3), k (B,), cond (B, Nq, d_cond) → ε̂ (B, Nq, m, 3)."""
+        b, nq, m, _ = xk.shape
+        kk = k.view(b, 1).expand(b, nq).reshape(-1)
+        out = self.denoiser(xk.reshape(b * nq, m, 3), kk, cond.reshape(b * nq, -1))
+        return out.view(b, nq, m, 3)
+
+    def forward(self, scene: Tensor, queries: Tensor, roles: Tensor, text: Tensor, xk: Tensor, k: Tensor) -> Tensor:
+        return self.eps(xk, k, self.condition(scene, queries, roles, text))
+
+
+def n_params(module: nn.Module) -> int:
+    return sum(p.numel() for p in module.parameters())

@@ -1,0 +1,192 @@
+"""PointNeXt-style encoder-decoder in plain torch, with the queries as anchors.
+
+Scene points and query points are embedded separately (scene: xyz + rgb;
+query: xyz + Fourier γ(q) + a learned tool/target role embedding, no rgb),
+concatenated with the queries first, and run through set-abstraction stages
+(farthest-point sampling, kNN grouping, InvResMLP blocks) and feature
+propagation (3-NN inverse-distance interpolation + skip) back to the full
+resolution. With `keep_queries` the sampler keeps every query at every level
+at the same indices 0..Nq-1, so the queries stay explicit geometric anchors
+throughout and the 3-NN interpolation of a query hits itself at distance 0
+(weight ~1); the query features H_Q are then H[:, :Nq] at full resolution.
+
+Shapes: scene (B, Ns, 6), queries (B, Nq, 3), roles (B, Nq) long
+(0 = tool, 1 = target) → H (B, Nq + Ns, C), H_Q (B, Nq, C).
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import Tensor, nn
+
+from flow.config import ModelConfig
+
+TOOL, TARGET = 0, 1
+
+
+def farthest_point_sample(xyz: Tensor, m: int) -> Tensor:
+    """Iterative FPS starting at index 0. xyz (B, N, 3) → idx (B, m), m <= N."""
+    b, n, _ = xyz.shape
+    m = min(m, n)
+    if m == n:
+        return torch.arange(n, device=xyz.device).expand(b, n)
+    idx = torch.empty(b, m, dtype=torch.long, device=xyz.device)
+    dist = torch.full((b, n), float("inf"), device=xyz.device, dtype=xyz.dtype)
+    far = torch.zeros(b, dtype=torch.long, device=xyz.device)
+    rows = torch.arange(b, device=xyz.device)
+    for i in range(m):
+        idx[:, i] = far
+        c = xyz[rows, far].unsqueeze(1)  # (B, 1, 3)
+        dist = torch.minimum(dist, ((xyz - c) ** 2).sum(-1))
+        far = dist.argmax(-1)
+    return idx
+
+
+def knn(query: Tensor, ref: Tensor, k: int) -> tuple[Tensor, Tensor]:
+    """query (B, M, 3), ref (B, N, 3) → (idx (B, M, k), squared dist (B, M, k))."""
+    k = min(k, ref.shape[1])
+    _, idx = torch.cdist(query, ref).topk(k, dim=-1, largest=False)
+    # exact distances of the chosen neighbours (cdist's matmul path is not exact at 0)
+    d2 = (gather(ref, idx) - query.unsqueeze(2)).pow(2).sum(-1)
+    return idx, d2
+
+
+def gather(x: Tensor, idx: Tensor) -> Tensor:
+    """x (B, N, C), idx (B, M, K) → (B, M, K, C); idx (B, M) → (B, M, C)."""
+    b, _, c = x.shape
+    flat = idx.reshape(b, -1)
+    out = x.gather(1, flat.unsqueeze(-1).expand(-1, -1, c))
+    return out.reshape(*idx.shape, c)
+
+
+def fourier(q: Tensor, n_freqs: int, base: float) -> Tensor:
+    """γ(q): q (..., 3) → (..., 6 n_freqs), wavelengths base * 2^k."""
+    lam = base * (2.0 ** torch.arange(n_freqs, device=q.device, dtype=q.dtype))
+    ang = 2 * math.pi * q.unsqueeze(-1) / lam  # (..., 3, F)
+    return torch.cat([ang.sin(), ang.cos()], dim=-1).flatten(-2)
+
+
+class LocalAggregation(nn.Module):
+    """Group kNN neighbours, MLP on [feature, Δxyz / r], max-pool over K."""
+
+    def __init__(self, c_in: int, c_out: int, radius: float) -> None:
+        super().__init__()
+        self.radius = radius
+        self.mlp = nn.Sequential(nn.Linear(c_in + 3, c_out), nn.GELU(), nn.Linear(c_out, c_out))
+        self.norm = nn.LayerNorm(c_out)
+
+    def forward(self, xyz: Tensor, feats: Tensor, centres: Tensor, idx: Tensor) -> Tensor:
+        # xyz (B, N, 3), feats (B, N, C), centres (B, M, 3), idx (B, M, K) → (B, M, C_out)
+        rel = (gather(xyz, idx) - centres.unsqueeze(2)) / self.radius  # (B, M, K, 3)
+        h = self.mlp(torch.cat([gather(feats, idx), rel], dim=-1))  # (B, M, K, C_out)
+        return self.norm(h.max(dim=2).values)
+
+
+class InvResMLP(nn.Module):
+    """PointNeXt inverted-residual block: x + MLP_expand(LA(x)), same level."""
+
+    def __init__(self, c: int, radius: float, expansion: int) -> None:
+        super().__init__()
+        self.la = LocalAggregation(c, c, radius)
+        self.pw = nn.Sequential(nn.Linear(c, expansion * c), nn.GELU(), nn.Linear(expansion * c, c))
+        self.act = nn.GELU()
+
+    def forward(self, xyz: Tensor, feats: Tensor, idx: Tensor) -> Tensor:
+        return self.act(feats + self.pw(self.la(xyz, feats, xyz, idx)))
+
+
+class FeaturePropagation(nn.Module):
+    """3-NN inverse-distance interpolation of coarse features + skip MLP."""
+
+    def __init__(self, c_coarse: int, c_skip: int, c_out: int) -> None:
+        super().__init__()
+        self.mlp = nn.Sequential(nn.Linear(c_coarse + c_skip, c_out), nn.LayerNorm(c_out), nn.GELU(),
+                                 nn.Linear(c_out, c_out))
+
+    def forward(self, fine_xyz: Tensor, skip: Tensor, coarse_xyz: Tensor, coarse: Tensor) -> Tensor:
+        idx, d2 = knn(fine_xyz, coarse_xyz, 3)  # (B, N, 3)
+        w = 1.0 / (d2 + 1e-10)
+        w = w / w.sum(-1, keepdim=True)
+        interp = (gather(coarse, idx) * w.unsqueeze(-1)).sum(2)  # (B, N, C_coarse)
+        return self.mlp(torch.cat([interp, skip], dim=-1))
+
+
+class PointNeXtQuery(nn.Module):
+    """Encoder-decoder over [queries; scene] returning full-resolution features."""
+
+    def __init__(self, cfg: ModelConfig) -> None:
+        super().__init__()
+        self.cfg = cfg
+        w = cfg.width
+        self.scene_embed = nn.Linear(6, w)
+        self.query_embed = nn.Linear(3 + 6 * cfg.n_freqs, w)
+        self.role_embed = nn.Embedding(2, w)
+        self.text_embed = nn.Linear(cfg.text_dim, w) if cfg.fusion == "early" else None
+        self.stem = nn.Sequential(nn.LayerNorm(w), nn.GELU(), nn.Linear(w, w))
+        widths = [w, *cfg.stage_widths]
+        self.sa = nn.ModuleList()
+        self.blocks = nn.ModuleList()
+        for i, (c_in, c_out) in enumerate(zip(widths[:-1], widths[1:])):
+            r = cfg.radius * (2.0 ** i)
+            self.sa.append(LocalAggregation(c_in, c_out, r))
+            self.blocks.append(nn.ModuleList(InvResMLP(c_out, r, cfg.expansion) for _ in range(cfg.stage_blocks[i])))
+        # decoder: level l+1 → l; level l ≥ 1 keeps its encoder width, level 0 outputs stage_widths[0]
+        self.out_dim = cfg.stage_widths[0]
+        self.fp = nn.ModuleList()
+        c_coarse = widths[-1]
+        for lvl in range(len(widths) - 2, -1, -1):
+            c_out = widths[lvl] if lvl > 0 else self.out_dim
+            self.fp.append(FeaturePropagation(c_coarse, widths[lvl], c_out))
+            c_coarse = c_out
+
+    def embed(self, scene: Tensor, queries: Tensor, roles: Tensor, text: Tensor | None) -> Tensor:
+        hq = self.query_embed(torch.cat([queries, fourier(queries, self.cfg.n_freqs, self.cfg.fourier_base)], -1))
+        hq = hq + self.role_embed(roles)  # (B, Nq, w)
+        hs = self.scene_embed(scene)  # (B, Ns, w)
+        h = torch.cat([hq, hs], dim=1)  # (B, N, w), queries first
+        if self.text_embed is not None:
+            if text is None:
+                raise ValueError("early fusion needs the text embedding")
+            h = h + self.text_embed(text).unsqueeze(1)
+        return self.stem(h)
+
+    def _sample(self, xyz: Tensor, nq: int, stride: int) -> Tensor:
+        """Indices (B, M) of the next level's points in this level's xyz (B, N, 3)."""
+        b, n, _ = xyz.shape
+        if self.cfg.keep_queries:
+            n_scene = n - nq
+            m = max(1, math.ceil(n_scene / stride)) if n_scene > 0 else 0
+            anchors = torch.arange(nq, device=xyz.device).expand(b, nq)
+            if m == 0:
+                return anchors
+            return torch.cat([anchors, nq + farthest_point_sample(xyz[:, nq:], m)], dim=1)
+        return farthest_point_sample(xyz, max(1, math.ceil(n / stride)))
+
+    def forward(self, scene: Tensor, queries: Tensor, roles: Tensor, text: Tensor | None = None) -> Tensor:
+        """scene (B, Ns, 6), queries (B, Nq, 3), roles (B, Nq), text (B, D) → H (B, Nq + Ns, C)."""
+        k = self.cfg.k_neighbors
+        nq = queries.shape[1]
+        xyz = torch.cat([queries, scene[..., :3]], dim=1)  # (B, N, 3)
+        feats = self.embed(scene, queries, roles, text)
+        levels = [(xyz, feats)]
+        for i, (sa, blocks) in enumerate(zip(self.sa, self.blocks)):
+            sel = self._sample(xyz, nq, self.cfg.stage_strides[i])  # (B, M)
+            centres = gather(xyz, sel)  # (B, M, 3)
+            idx, _ = knn(centres, xyz, k)
+            feats = sa(xyz, feats, centres, idx)
+            xyz = centres
+            if len(blocks):
+                idx, _ = knn(xyz, xyz, k)
+                for blk in blocks:
+                    feats = blk(xyz, feats, idx)
+            levels.append((xyz, feats))
+        coarse_xyz, coarse = levels[-1]
+        for fp, (fine_xyz, skip) in zip(self.fp, reversed(levels[:-1])):
+            coarse = fp(fine_xyz, skip, coarse_xyz, coarse)
+            coarse_xyz = fine_xyz
+        return coarse  # (B, N, out_dim)
+
+    def query_features(self, scene: Tensor, queries: Tensor, roles: Tensor, text: Tensor | None = None) -> Tensor:
+        """H_Q = H|_Q: (B, Nq, C) — the decoder features at the query indices."""
+        return self.forward(scene, queries, roles, text)[:, : queries.shape[1]]

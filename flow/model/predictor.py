@@ -1,0 +1,92 @@
+"""`DiffusionFlow`: the trained diffusion model behind the FlowPredictor interface.
+
+predict(query, seed) → (Nq, T, 3) absolute world positions, tool rows first.
+The scene and queries are moved into a local frame centred at the queries'
+centroid (axes stay world-aligned), M = `n_samples` displacement sequences are
+drawn with DDIM (η = 0, `sample_steps` steps, batched as (M·Nq, m+1) token
+sequences), and the returned flow is the per-query **mean** of the M samples
+(`aggregate="mean"`, default) or the **medoid** sample (`aggregate="medoid"`:
+the sample whose whole flow has the least summed L2 distance to the others).
+"""
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from flow.base import FlowPredictor, FlowQuery, register_flow
+from flow.config import FlowConfig
+from flow.dataset import local_frame
+from flow.diffusion import Diffusion
+from flow.model.checkpoint import load_checkpoint
+from flow.model.network import FlowNet
+from flow.text import TextEncoder, make_text_encoder
+
+
+@register_flow("diffusion")
+class DiffusionFlow(FlowPredictor):
+    name = "diffusion"
+
+    def __init__(self, checkpoint: str | None = None, *, net: FlowNet | None = None, cfg: FlowConfig | None = None,
+                 n_samples: int | None = None, sample_steps: int | None = None, aggregate: str | None = None,
+                 max_scene: int = 4096, device: str = "cpu", text_encoder: TextEncoder | None = None) -> None:
+        if checkpoint is not None:
+            net, cfg, _ = load_checkpoint(checkpoint, device)
+        if net is None or cfg is None:
+            raise ValueError("DiffusionFlow needs `checkpoint=` or both `net=` and `cfg=`")
+        self.net, self.cfg = net.to(device).eval(), cfg
+        self.device = torch.device(device)
+        self.diffusion = Diffusion(cfg.diffusion)
+        self.n_samples = n_samples or cfg.diffusion.n_samples
+        self.sample_steps = sample_steps or cfg.diffusion.sample_steps
+        self.aggregate = aggregate or cfg.diffusion.aggregate
+        if self.aggregate not in ("mean", "medoid"):
+            raise ValueError(f"`aggregate` must be 'mean' or 'medoid', got {self.aggregate!r}")
+        self.max_scene = max_scene
+        m = cfg.model
+        self.text = text_encoder or make_text_encoder(m.text_encoder, m.text_dim, m.text_path)
+        self.horizon = m.horizon
+
+    def _inputs(self, query: FlowQuery, seed: int) -> tuple[torch.Tensor, ...]:
+        q = query.queries.astype(np.float32)  # (Nq, 3)
+        centre = local_frame(q)
+        scene = np.asarray(query.scene, np.float32)
+        if len(scene) > self.max_scene:  # seeded subsample of very dense scenes
+            scene = scene[np.sort(np.random.default_rng(seed).choice(len(scene), self.max_scene, replace=False))]
+        scene = scene.copy()
+        scene[:, :3] -= centre
+        roles = np.r_[np.zeros(len(query.tool)), np.ones(len(query.target))].astype(np.int64)
+        dev = self.device
+        return (torch.from_numpy(scene)[None].to(dev), torch.from_numpy(q - centre)[None].to(dev),
+                torch.from_numpy(roles)[None].to(dev), self.text.encode([query.text]).to(dev))
+
+    @torch.inference_mode()
+    def sample(self, query: FlowQuery, seed: int = 0, n_samples: int | None = None) -> np.ndarray:
+        """All M samples: (M, Nq, T, 3) absolute positions."""
+        m_samples = n_samples or self.n_samples
+        scene, q, roles, text = self._inputs(query, seed)
+        cond = self.net.condition(scene, q, roles, text)  # (1, Nq, d_cond)
+        nq, m = q.shape[1], self.horizon - 1
+        cond = cond.expand(m_samples, -1, -1)  # (M, Nq, d_cond)
+        gen = torch.Generator().manual_seed(int(seed))
+
+        def eps_fn(x: torch.Tensor, k: torch.Tensor) -> torch.Tensor:
+            return self.net.eps(x, k, cond)
+
+        x0 = self.diffusion.ddim_sample(eps_fn, (m_samples, nq, m, 3), gen, self.sample_steps, device=self.device)
+        disp = x0 * self.cfg.diffusion.disp_scale  # (M, Nq, m, 3) metres
+        q0 = torch.from_numpy(query.queries.astype(np.float32)).to(self.device)
+        flow = torch.cat([q0.expand(m_samples, nq, 3).unsqueeze(2), q0[None, :, None] + disp.cumsum(2)], dim=2)
+        return flow.cpu().numpy()  # (M, Nq, T, 3)
+
+    def predict(self, query: FlowQuery, seed: int = 0) -> np.ndarray:
+        flows = self.sample(query, seed)
+        return aggregate(flows, self.aggregate)
+
+
+def aggregate(flows: np.ndarray, how: str = "mean") -> np.ndarray:
+    """(M, Nq, T, 3) → (Nq, T, 3): per-query mean, or the medoid sample."""
+    if how == "mean" or len(flows) == 1:
+        return flows.mean(0).astype(np.float32)
+    flat = flows.reshape(len(flows), -1)
+    d = np.linalg.norm(flat[:, None] - flat[None], axis=-1).sum(1)
+    return flows[int(d.argmin())].astype(np.float32)

@@ -1,0 +1,250 @@
+"""Training of the flow diffusion model: `train(cfg)` and `main(argv)`.
+
+Single process:   python -m flow.train --config small --data DIR --out runs/flow.safetensors
+Data-parallel:    torchrun --nproc_per_node 2 -m flow.train --config default --data DIR --out CKPT
+                  (DDP; gloo on CPU, nccl on GPU; DistributedSampler; rank 0 writes checkpoints)
+Resume:           --resume CKPT  (a `.resume.safetensors` also restores AdamW state)
+`--data synthetic:N` trains on `make_synthetic(N)` (quick checks).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from typing import Any, Sequence
+
+import torch
+import torch.distributed as dist
+from torch.utils.data import DataLoader, DistributedSampler, RandomSampler
+
+from flow.config import PRESETS, FlowConfig, preset
+from flow.dataset import FlowDataset, TrainView, collate, make_synthetic
+from flow.diffusion import Diffusion
+from flow.losses import total_loss
+from flow.model.checkpoint import load_checkpoint, save_checkpoint
+from flow.model.network import FlowNet, n_params
+from flow.text import make_text_encoder
+
+
+def resolve_device(name: str) -> torch.device:
+    if name == "auto":
+        name = "cuda" if torch.cuda.is_available() else "cpu"
+    return torch.device(name)
+
+
+def lr_at(step: int, cfg: FlowConfig) -> float:
+    """Linear warm-up then cosine decay to 5 % of the base LR."""
+    t = cfg.train
+    if step < t.warmup:
+        return t.lr * (step + 1) / t.warmup
+    p = min(1.0, (step - t.warmup) / max(1, t.steps - t.warmup))
+    return t.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * p)))
+
+
+def load_samples(data: str, cfg: FlowConfig, split: str = "train") -> Any:
+    if data.startswith("synthetic:"):
+        n = int(data.split(":", 1)[1])
+        return make_synthetic(n, seed=cfg.train.seed, n_scene=max(cfg.train.n_scene, 64),
+                              horizon=cfg.model.horizon)
+    return FlowDataset(data, split)
+
+
+def resume_path(out: str) -> str:
+    return (out[: -len(".safetensors")] if out.endswith(".safetensors") else out) + ".resume.safetensors"
+
+
+def compute_losses(net: torch.nn.Module, diffusion: Diffusion, cfg: FlowConfig, batch: dict[str, Any],
+                   text: torch.Tensor, gen: torch.Generator) -> dict[str, torch.Tensor]:
+    """One DDPM training evaluation: sample k, ε; predict ε̂; recover x̂_0; all losses."""
+    x0 = batch["x0"]  # (B, Nq, m, 3)
+    b, dev = x0.shape[0], x0.device
+    k = torch.randint(0, diffusion.n_steps, (b,), generator=gen).to(dev)
+    eps = torch.randn(x0.shape, generator=gen).to(dev)
+    xk = diffusion.q_sample(x0, k, eps)
+    eps_hat = net(batch["scene"], batch["queries"], batch["roles"], text, xk, k)
+    x0_hat = diffusion.x0_from_eps(xk, k, eps_hat)
+    alpha = diffusion.min_snr_weight(k, cfg.loss.min_snr_gamma)
+    return total_loss(cfg.loss, eps, eps_hat, x0, x0_hat, alpha, diffusion.snr(k), cfg.diffusion.disp_scale)
+
+
+def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progress: bool = True) -> dict[str, Any]:
+    """Train per `cfg` (data from `samples` or cfg.train.data); returns history and the net.
+
+    Distributed when launched by torchrun (WORLD_SIZE > 1 in the environment).
+    """
+    from tqdm import tqdm
+
+    tc = cfg.train
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    device = resolve_device(tc.device)
+    if world > 1:
+        if device.type == "cuda":
+            device = torch.device("cuda", int(os.environ.get("LOCAL_RANK", "0")))
+            torch.cuda.set_device(device)
+        if not dist.is_initialized():
+            dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
+    rank = dist.get_rank() if world > 1 else 0
+
+    torch.manual_seed(tc.seed)  # identical init on every rank (DDP also broadcasts rank 0's)
+    net = FlowNet(cfg.model).to(device)
+    diffusion = Diffusion(cfg.diffusion)
+    opt = torch.optim.AdamW(net.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
+    step = 0
+    if resume:
+        rnet, rcfg, info = load_checkpoint(resume)
+        net.load_state_dict(rnet.state_dict())
+        if info["optim"] is not None:
+            opt.load_state_dict(info["optim"])
+        step = info["step"]
+    text_enc = make_text_encoder(cfg.model.text_encoder, cfg.model.text_dim, cfg.model.text_path)
+    if samples is None:
+        if not tc.data:
+            raise ValueError("no training data: set `train.data` (a dataset dir or synthetic:N)")
+        samples = load_samples(tc.data, cfg)
+    view = TrainView(samples, tc.n_scene, tc.n_query, cfg.diffusion.disp_scale, seed=tc.seed + 7919 * rank + step)
+    if world > 1:
+        sampler: Any = DistributedSampler(view, num_replicas=world, rank=rank, shuffle=True, seed=tc.seed, drop_last=True)
+    else:
+        sampler = RandomSampler(view, generator=torch.Generator().manual_seed(tc.seed + step))
+    loader = DataLoader(view, batch_size=tc.batch_size, sampler=sampler, collate_fn=collate,
+                        drop_last=len(view) // world >= tc.batch_size, num_workers=tc.num_workers)
+    model: torch.nn.Module = net
+    if world > 1:
+        model = torch.nn.parallel.DistributedDataParallel(net, device_ids=[device.index] if device.type == "cuda" else None)
+    gen = torch.Generator().manual_seed(tc.seed * 1000 + rank + 31 * step)
+
+    if rank == 0 and progress:
+        print(f"[flow.train] config={cfg.name} params={n_params(net):,} device={device} world={world} "
+              f"samples={len(view)} steps={step}->{tc.steps}", file=sys.stderr)
+    history: list[dict[str, float]] = []
+    bar = tqdm(total=tc.steps, initial=step, disable=rank != 0 or not progress, dynamic_ncols=True)
+    model.train()
+    epoch, t0, ema = 0, time.time(), None
+    while step < tc.steps:
+        if isinstance(sampler, DistributedSampler):
+            sampler.set_epoch(epoch)
+        for batch in loader:
+            if step >= tc.steps:
+                break
+            batch = {k: v.to(device) if torch.is_tensor(v) else v for k, v in batch.items()}
+            text = text_enc.encode(batch["text"]).to(device)
+            for g in opt.param_groups:
+                g["lr"] = lr_at(step, cfg)
+            losses = compute_losses(model, diffusion, cfg, batch, text, gen)
+            opt.zero_grad(set_to_none=True)
+            losses["loss"].backward()
+            if tc.grad_clip > 0:
+                torch.nn.utils.clip_grad_norm_(net.parameters(), tc.grad_clip)
+            opt.step()
+            step += 1
+            rec = {k: float(v.detach()) for k, v in losses.items()}
+            rec["step"] = step
+            history.append(rec)
+            ema = rec["loss"] if ema is None else 0.95 * ema + 0.05 * rec["loss"]
+            bar.update(1)
+            if step % tc.log_every == 0 or step == tc.steps:
+                bar.set_postfix(loss=f"{ema:.4f}", diff=f"{rec['diff']:.3f}", acc=f"{rec['acc']:.3f}")
+            if rank == 0 and tc.ckpt_every and step % tc.ckpt_every == 0 and step < tc.steps:
+                save_checkpoint(resume_path(tc.out), net, cfg, step, opt)
+        epoch += 1
+    bar.close()
+    if rank == 0 and tc.out:
+        save_checkpoint(tc.out, net, cfg, step)
+        save_checkpoint(resume_path(tc.out), net, cfg, step, opt)
+    if world > 1:
+        dist.barrier()
+    return {"history": history, "step": step, "out": tc.out, "net": net, "seconds": time.time() - t0, "rank": rank}
+
+
+# ----------------------------------------------------------------------------- multi-process on one host
+
+def _worker(rank: int, world: int, cfg_json: str, port: int, out_dir: str) -> None:
+    os.environ.update({"RANK": str(rank), "LOCAL_RANK": str(rank), "WORLD_SIZE": str(world),
+                       "MASTER_ADDR": "127.0.0.1", "MASTER_PORT": str(port)})
+    torch.set_num_threads(1)
+    res = train(FlowConfig.from_json(cfg_json), progress=False)
+    torch.save({k: v.cpu() for k, v in res["net"].state_dict().items()}, os.path.join(out_dir, f"rank{rank}.pt"))
+    with open(os.path.join(out_dir, f"rank{rank}.json"), "w") as f:
+        json.dump([h["loss"] for h in res["history"]], f)
+    dist.destroy_process_group()
+
+
+def spawn_local(cfg: FlowConfig, nprocs: int, out_dir: str, port: int | None = None) -> None:
+    """Run `train` in `nprocs` local processes (like torchrun); each rank saves its final
+    state to out_dir/rank{r}.pt and its loss history to rank{r}.json."""
+    import socket
+
+    import torch.multiprocessing as mp
+
+    if port is None:
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+    os.makedirs(out_dir, exist_ok=True)
+    mp.spawn(_worker, args=(nprocs, cfg.to_json(), port, out_dir), nprocs=nprocs, join=True)
+
+
+# ----------------------------------------------------------------------------- CLI
+
+def build_config(name: str, overrides: Sequence[str] = ()) -> FlowConfig:
+    """Preset name or JSON path, then `section.field=value` overrides (values parsed as JSON)."""
+    if name in PRESETS:
+        cfg = preset(name)
+    elif os.path.isfile(name):
+        with open(name) as f:
+            cfg = FlowConfig.from_dict(json.load(f))
+    else:
+        raise SystemExit(f"unknown config `{name}`: not a preset ({', '.join(PRESETS)}) nor a JSON file")
+    sections: dict[str, dict[str, Any]] = {}
+    for ov in overrides:
+        key, _, val = ov.partition("=")
+        sec, _, fld = key.partition(".")
+        try:
+            parsed = json.loads(val)
+        except json.JSONDecodeError:
+            parsed = val
+        sections.setdefault(sec, {})[fld] = parsed
+    return cfg.replace(**sections) if sections else cfg
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="bridgeact train", description="Train the motion-affordance flow diffusion model")
+    ap.add_argument("--config", default="default", help=f"preset ({', '.join(PRESETS)}) or config JSON")
+    ap.add_argument("--data", help="dataset dir with manifest.json, or synthetic:N")
+    ap.add_argument("--out", help="output checkpoint (.safetensors)")
+    ap.add_argument("--steps", type=int)
+    ap.add_argument("--batch-size", type=int)
+    ap.add_argument("--lr", type=float)
+    ap.add_argument("--seed", type=int)
+    ap.add_argument("--device", choices=("auto", "cpu", "cuda"))
+    ap.add_argument("--resume", help="checkpoint to resume from")
+    ap.add_argument("--set", nargs="*", default=[], metavar="SEC.FIELD=VALUE", help="config overrides")
+    ap.add_argument("--quiet", action="store_true")
+    a = ap.parse_args(argv)
+    over = list(a.set)
+    for flag, key in (("data", "train.data"), ("out", "train.out"), ("steps", "train.steps"),
+                      ("batch_size", "train.batch_size"), ("lr", "train.lr"), ("seed", "train.seed"),
+                      ("device", "train.device")):
+        v = getattr(a, flag)
+        if v is not None:
+            over.append(f"{key}={json.dumps(v)}")
+    try:
+        cfg = build_config(a.config, over)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    res = train(cfg, resume=a.resume, progress=not a.quiet)
+    if res["rank"] == 0:
+        h = res["history"]
+        last = sum(r["loss"] for r in h[-50:]) / max(1, len(h[-50:]))
+        print(json.dumps({"out": res["out"], "step": res["step"], "loss_last50": last, "seconds": round(res["seconds"], 1)}))
+    if dist.is_initialized():
+        dist.destroy_process_group()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,152 @@
+"""Behaviour-tree executor on simulated time.
+
+Ticks the tree at a fixed rate (default 20 Hz) while physics runs at 240 Hz
+between ticks. The whole plan is wrapped in a sim-time timeout from the
+scenario's `limits.time_s`. The result JSON (CONTRACTS §4) is produced also
+when a step fails, an exception escapes a behaviour, or the run is
+interrupted (Ctrl-C).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import py_trees
+from py_trees.common import Status
+
+from runtime.spec import Scenario, Step
+
+
+@dataclass
+class RunOptions:
+    seed: int = 0
+    policy: str = "affordance"
+    grounder: str = "oracle"
+    flow: str = "keypoint"
+    tick_hz: float = 20.0
+    rerun: str | None = None
+    renderer: str = "auto"
+    camera_every_ticks: int = 10
+
+    def __post_init__(self) -> None:
+        if not 1.0 <= self.tick_hz <= 240.0:
+            raise ValueError(f"`tick_hz` must be in [1, 240], got {self.tick_hz}")
+        if self.seed < 0:
+            raise ValueError(f"`seed` must be ≥ 0, got {self.seed}")
+
+
+POLICIES = ("affordance",)
+
+
+def _step_nodes(root: py_trees.composites.Sequence) -> list[py_trees.behaviour.Behaviour]:
+    plan = root.children[0] if isinstance(root, py_trees.decorators.Decorator) else root
+    return list(plan.children)
+
+
+def _failure_reason(node: py_trees.behaviour.Behaviour) -> str:
+    """Deepest FAILURE leaf's feedback message."""
+    for child in node.iterate():
+        if child is not node and child.status == Status.FAILURE and not list(getattr(child, "children", [])):
+            return child.feedback_message or f"{child.name} failed"
+    return node.feedback_message or f"{node.name} failed"
+
+
+def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, Any]:
+    """Build the world, run the plan, evaluate the predicates → result dict (CONTRACTS §4)."""
+    from flow.base import make_flow
+    from grounding.base import make_grounder
+    from runtime.interface import RobotInterface
+    from runtime.predicates import evaluate
+    from runtime.scenario import apply_randomization
+    from runtime.trace import Tracer
+    from runtime.world import World
+    from skills.context import SimTimeout, SkillContext
+    from skills.ops import build_tree
+
+    if opts.policy not in POLICIES:
+        raise KeyError(f"unknown policy `{opts.policy}`; known: {', '.join(POLICIES)}")
+    wall0 = time.perf_counter()
+    world_scn = apply_randomization(scn, opts.seed)
+    py_trees.blackboard.Blackboard.clear()
+    world = World(world_scn, seed=opts.seed, renderer=opts.renderer)
+    tracer = Tracer(opts.rerun, run_name=scn.name, camera_every_ticks=opts.camera_every_ticks)
+    robot = RobotInterface(world)
+    ctx = SkillContext(robot=robot, grounder=make_grounder(opts.grounder), flow=make_flow(opts.flow),
+                       objects={o.id: o for o in world_scn.objects}, seed=opts.seed, tracer=tracer)
+    result: dict[str, Any] = {"scenario": scn.name, "seed": opts.seed, "success": False, "failure": None,
+                              "plan": {"steps": [s.to_dict() for s in steps]}, "steps": [],
+                              "predicates": [], "sim_time_s": 0.0, "wall_time_s": 0.0,
+                              "options": {"policy": opts.policy, "grounder": opts.grounder, "flow": opts.flow}}
+    plan = build_tree(ctx, steps)
+    root = SimTimeout("task", plan, scn.time_s, clock=lambda: world.sim_time)
+    nodes = _step_nodes(root)
+    started: dict[int, float] = {}
+    ended: dict[int, float] = {}
+    substeps = max(1, int(round(240.0 / opts.tick_hz)))
+    tick = 0
+    interrupted = error = None
+    try:
+        while True:
+            tracer.set_time(tick, world.sim_time)
+            root.tick_once()
+            for i, n in enumerate(nodes):
+                if n.status != Status.INVALID and i not in started:
+                    started[i] = world.sim_time
+                if n.status in (Status.SUCCESS, Status.FAILURE) and i not in ended:
+                    ended[i] = world.sim_time
+            tracer.log_tree(root)
+            if tracer.enabled:
+                tracer.log_tcp(robot.tcp(), robot.gripper_width())
+                tracer.log_object_poses(world.object_poses())
+                if tick % opts.camera_every_ticks == 0:
+                    obs = robot.last_obs if robot.last_obs is not None else robot.observe()
+                    tracer.log_camera(tick, obs.rgb, obs.depth, obs.K, obs.T_world_cam)
+                    if tick == 0:
+                        tracer.log_points("/world/scene_cloud", obs.scene_cloud(4096)[:, :3],
+                                          obs.scene_cloud(4096)[:, 3:])
+            if root.status != Status.RUNNING:
+                break
+            world.step(substeps)
+            tick += 1
+    except KeyboardInterrupt:
+        interrupted = "interrupted by the user (Ctrl-C)"
+    except Exception as e:  # noqa: BLE001 - a crashing behaviour still yields a result
+        error = f"{type(e).__name__}: {e}"
+    finally:
+        root.stop(Status.INVALID) if root.status == Status.RUNNING else None
+        world.settle(1.0) if interrupted is None else None
+        for i, (s, n) in enumerate(zip(steps, nodes)):
+            status = n.status.name if n.status != Status.INVALID or i in ended else "NOT_RUN"
+            if i in started and i not in ended and status != "SUCCESS":
+                status = "FAILURE"
+            result["steps"].append({"op": s.op, "target": s.target, **({"tool": s.tool} if s.tool else {}),
+                                    "status": status, "recoveries": len(ctx.recoveries.get(i, [])),
+                                    "recovery_log": ctx.recoveries.get(i, []),
+                                    "sim_time_s": round(ended.get(i, world.sim_time) - started.get(i, 0.0), 3)
+                                    if i in started else 0.0})
+        failed = next((i for i, r in enumerate(result["steps"]) if r["status"] in ("FAILURE",)), None)
+        if failed is not None or interrupted or error or root.status != Status.SUCCESS:
+            i = failed if failed is not None else len(started) - 1
+            reason = interrupted or error or (_failure_reason(nodes[i]) if i >= 0 else root.feedback_message)
+            if root.feedback_message.startswith("timed out"):
+                reason = f"{root.feedback_message} (limits.time_s)"
+            result["failure"] = {"step": max(i, 0), "op": steps[max(i, 0)].op, "reason": reason,
+                                 "recoveries_tried": ctx.recoveries.get(max(i, 0), [])}
+        result["predicates"] = evaluate(world, scn.success) if interrupted is None else []
+        plan_ok = result["failure"] is None
+        result["success"] = bool(plan_ok and all(p["holds"] for p in result["predicates"]))
+        if plan_ok and not result["success"]:
+            bad = [p["predicate"] for p in result["predicates"] if not p["holds"]]
+            result["failure"] = {"step": None, "op": None, "reason": f"success predicates do not hold: {', '.join(bad)}",
+                                 "recoveries_tried": []}
+        result["sim_time_s"] = round(world.sim_time, 3)
+        result["wall_time_s"] = round(time.perf_counter() - wall0, 3)
+        result["events"] = ctx.events
+        if result["failure"] is not None:
+            tracer.log_event("/events/failure", str(result["failure"]), "ERROR")
+        tracer.close()
+        world.close()
+    if interrupted:
+        result["interrupted"] = True
+    return result

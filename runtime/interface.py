@@ -1,0 +1,75 @@
+"""What the affordance policy may use of the world: a real robot's interface.
+
+`RobotInterface` exposes camera frames, the arm's own joints/TCP/gripper and
+motion commands — nothing about object poses or labels (the Observation's
+`seg`/`labels` are read only by the `oracle` grounder). Skills talk to the
+world only through this facade, so they never import pybullet.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from grounding.base import Observation
+from runtime.control import Unreachable
+from runtime.world import World
+
+__all__ = ["RobotInterface", "Unreachable"]
+
+
+class RobotInterface:
+    def __init__(self, world: World) -> None:
+        self._w = world
+        self.last_obs: Observation | None = None
+
+    # --- sensing -----------------------------------------------------------
+    @property
+    def sim_time(self) -> float:
+        return self._w.sim_time
+
+    def observe(self) -> Observation:
+        self.last_obs = self._w.observe()
+        return self.last_obs
+
+    def tcp(self) -> np.ndarray:
+        """T_world_ee (4, 4), from the arm's own joint encoders."""
+        return self._w.robot.tcp()
+
+    def joints(self) -> np.ndarray:
+        return self._w.robot.joints()
+
+    def gripper_width(self) -> float:
+        return self._w.robot.gripper_width()
+
+    def gripper_points(self, n: int = 32) -> np.ndarray:
+        """(n, 3) world points on the two finger pads — the tool queries of single-object ops."""
+        T = self.tcp()
+        half = max(self.gripper_width() / 2, 0.004)
+        rng = np.random.default_rng(0)
+        local = np.stack([rng.uniform(-0.008, 0.008, n), np.where(np.arange(n) % 2 == 0, half, -half),
+                          rng.uniform(-0.02, 0.0, n)], axis=1)  # pads: ±y, just behind the tip (−z)
+        return (local @ T[:3, :3].T + T[:3, 3]).astype(np.float32)
+
+    # --- acting --------------------------------------------------------------
+    def move_to(self, T_world_ee: np.ndarray, speed: float = 1.0) -> None:
+        """Start a smooth move; raises Unreachable (with the reason) before moving."""
+        self._w.controller.set_speed(speed)
+        self._w.controller.set_target(T_world_ee)
+
+    def reachable(self, T_world_ee: np.ndarray) -> bool:
+        try:
+            self._w.controller.check_reachable(T_world_ee)
+            return True
+        except Unreachable:
+            return False
+
+    def motion_done(self, tol_m: float = 0.004) -> bool:
+        return self._w.controller.done and self._w.controller.tracking_error_m() < tol_m
+
+    def commanded_tcp(self) -> np.ndarray:
+        return self._w.controller.commanded()
+
+    def hold(self) -> None:
+        self._w.controller.hold()
+
+    def set_gripper(self, width_m: float) -> None:
+        self._w.robot.set_gripper(width_m)

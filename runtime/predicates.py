@@ -1,0 +1,90 @@
+"""Success predicates (CONTRACTS §1), evaluated on simulator state at the end.
+
+Each returns (value, holds): `value` is the measured quantity reported in the
+result JSON (metres, degrees, fraction, or 0/1 for booleans).
+"""
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import numpy as np
+
+from runtime.spec import PredicateSpec
+from runtime.world import World
+
+Result = tuple[float, bool]
+
+
+def _dir_vector(direction: Any) -> np.ndarray:
+    words = {"toward_robot": [-1, 0, 0], "away_from_robot": [1, 0, 0], "left": [0, 1, 0], "right": [0, -1, 0]}
+    v = np.asarray(words.get(direction, direction), dtype=float) if isinstance(direction, str) \
+        else np.asarray(direction, dtype=float)
+    return v / np.linalg.norm(v)
+
+
+def lifted(w: World, what: str, min_height_m: float = 0.05) -> Result:
+    z = float(w.object_aabb(what)[0][2])
+    return z, z >= min_height_m
+
+
+def _footprint_contains(w: World, support: str, xy: np.ndarray, margin: float = 0.0) -> bool:
+    lo, hi = w.object_aabb(support)
+    return bool(np.all(xy >= lo[:2] - margin) and np.all(xy <= hi[:2] + margin))
+
+
+def on(w: World, what: str, support: str) -> Result:
+    lo, hi = w.object_aabb(what)
+    slo, shi = w.object_aabb(support)
+    gap = float(lo[2] - shi[2])
+    centre = (lo[:2] + hi[:2]) / 2
+    touching = w.contacts(what, w.objects[support].body) > 0
+    off_table = w.contacts(what, w.table) == 0
+    holds = touching and off_table and _footprint_contains(w, support, centre) and not w.in_gripper(what)
+    return gap, bool(holds)
+
+
+def inside(w: World, what: str, container: str) -> Result:
+    lo, hi = w.object_aabb(what)
+    c = (lo + hi) / 2
+    b = w.objects[container]
+    base = w.object_pose(container)[:3, 3]
+    clo, chi = w.object_aabb(container)
+    r = float(np.linalg.norm(c[:2] - (clo[:2] + chi[:2]) / 2))
+    holds = r <= max(b.inner_radius, 0.01) and clo[2] <= c[2] <= chi[2] + 0.01
+    del base
+    return r, bool(holds)
+
+
+def upright(w: World, what: str, max_tilt_deg: float = 15.0) -> Result:
+    z_axis = w.object_pose(what)[:3, 2]
+    tilt = float(np.degrees(np.arccos(np.clip(z_axis[2], -1, 1))))
+    return tilt, tilt <= max_tilt_deg
+
+
+def moved(w: World, what: str, direction: Any, min_distance_m: float) -> Result:
+    d = w.object_pose(what)[:3, 3] - w.initial_pose[what][:3, 3]
+    along = float(d @ _dir_vector(direction))
+    return along, along >= min_distance_m
+
+
+def held(w: World, what: str) -> Result:
+    h = w.in_gripper(what)
+    return float(h), h
+
+
+PREDICATE_FNS: dict[str, Callable[..., Result]] = {
+    "lifted": lifted, "on": on, "inside": inside, "upright": upright, "moved": moved, "held": held,
+}
+
+
+def evaluate(w: World, preds: list[PredicateSpec]) -> list[dict[str, Any]]:
+    out = []
+    for p in preds:
+        fn = PREDICATE_FNS.get(p.predicate)
+        if fn is None:
+            out.append({**p.to_dict(), "value": None, "holds": False,
+                        "error": f"predicate `{p.predicate}` is not implemented in this version"})
+            continue
+        value, holds = fn(w, **p.args)
+        out.append({**p.to_dict(), "value": round(float(value), 4), "holds": bool(holds)})
+    return out

@@ -1,0 +1,346 @@
+"""py-trees behaviours of the affordance policy.
+
+Each behaviour is non-blocking: `initialise` starts (sends a motion target,
+takes an observation), `update` polls and returns RUNNING / SUCCESS / FAILURE,
+`terminate` cancels (holds the arm). Data flows through blackboard keys under
+the step's namespace `/step<i>/...` plus the run-wide `/held` (object id in
+the gripper); each behaviour declares the keys it reads and writes.
+"""
+from __future__ import annotations
+
+import numpy as np
+import py_trees
+from py_trees.common import Access, Status
+
+from flow.base import FlowQuery
+from grounding.base import GroundingError, Region
+from skills.context import SkillContext
+from skills.grasp import GraspConfig, pregrasp, sample_grasps
+from skills.kabsch import flow_to_transforms
+from skills.registry import SKILLS
+
+
+class StepBehaviour(py_trees.behaviour.Behaviour):
+    """Base: knows its step index, the context and a blackboard client."""
+
+    def __init__(self, name: str, ctx: SkillContext, step: int,
+                 reads: tuple[str, ...] = (), writes: tuple[str, ...] = ()) -> None:
+        super().__init__(name=name)
+        self.ctx, self.step = ctx, step
+        self.bb = self.attach_blackboard_client(name=f"{name}@{step}")
+        for k in reads:
+            self.bb.register_key(key=self.key(k), access=Access.READ)
+        for k in writes:
+            self.bb.register_key(key=self.key(k), access=Access.WRITE)
+
+    def key(self, k: str) -> str:
+        return k if k.startswith("/") else f"/step{self.step}/{k}"
+
+    def get(self, k: str, default=None):
+        try:
+            return self.bb.get(self.key(k))
+        except KeyError:
+            return default
+
+    def put(self, k: str, v) -> None:
+        self.bb.set(self.key(k), v, overwrite=True)
+
+    def fail(self, reason: str) -> Status:
+        self.feedback_message = reason
+        self.ctx.event(self.step, f"{self.name}: {reason}", "WARN")
+        return Status.FAILURE
+
+
+def _obstacles(ctx: SkillContext, obs, exclude: str) -> np.ndarray:
+    """Points of everything but the table, the robot and `exclude` (for grasp collision checks)."""
+    pts = []
+    for oid in ctx.objects:
+        if oid == exclude:
+            continue
+        try:
+            pts.append(ctx.grounder.ground(obs, oid, ctx.text(oid)).points)
+        except GroundingError:
+            continue
+    return np.concatenate(pts) if pts else np.zeros((0, 3), np.float32)
+
+
+class Ground(StepBehaviour):
+    """Observe and ground one object (optionally a part) → `/step<i>/<role>_region`."""
+
+    def __init__(self, ctx: SkillContext, step: int, role: str, object_id: str, part: str | None = None) -> None:
+        super().__init__(f"Ground {role}: {object_id}" + (f"/{part}" if part else ""), ctx, step,
+                         writes=(f"{role}_region", "obs"))
+        self.role, self.object_id, self.part = role, object_id, part
+
+    def update(self) -> Status:
+        obs = self.ctx.robot.observe()
+        try:
+            region = self.ctx.grounder.ground(obs, self.object_id, self.ctx.text(self.object_id), self.part)
+        except GroundingError as e:
+            return self.fail(str(e))
+        if region.recovered:
+            self.ctx.recover(self.step, f"grounding `{self.part}` failed; fell back to the whole object")
+        self.put(f"{self.role}_region", region)
+        self.put("obs", obs)
+        if self.ctx.tracer is not None:
+            self.ctx.tracer.log_points(f"/world/regions/step{self.step}_{self.role}", region.points)
+        self.feedback_message = f"{len(region.points)} points"
+        return Status.SUCCESS
+
+
+class PlanGrasp(StepBehaviour):
+    """Antipodal grasp sampling on the grounded target → `/step<i>/grasps` (best first)."""
+
+    def __init__(self, ctx: SkillContext, step: int, object_id: str) -> None:
+        super().__init__("Plan grasp", ctx, step, reads=("target_region", "obs"), writes=("grasps",))
+        self.object_id = object_id
+
+    def update(self) -> Status:
+        region: Region = self.get("target_region")
+        obstacles = _obstacles(self.ctx, self.get("obs"), self.object_id)
+        cands = sample_grasps(region.points, obstacles, self.ctx.robot.reachable, GraspConfig())
+        if not cands:
+            return self.fail("no reachable, collision-free grasp on the target")
+        self.put("grasps", cands)
+        if self.ctx.tracer is not None:
+            self.ctx.tracer.log_grasp(f"/world/grasps/step{self.step}", cands[0].T_world_ee, cands[0].width_m)
+        self.feedback_message = f"{len(cands)} candidates, best width {cands[0].width_m * 100:.1f} cm"
+        return Status.SUCCESS
+
+
+class ExecuteGrasp(StepBehaviour):
+    """pregrasp → approach → close → verify (finger gap); one regrasp with the next candidate."""
+
+    PHASES = ("pregrasp", "approach", "close", "verify")
+
+    def __init__(self, ctx: SkillContext, step: int, object_id: str) -> None:
+        super().__init__("Execute grasp", ctx, step, reads=("grasps",), writes=("/held",))
+        self.object_id = object_id
+
+    def initialise(self) -> None:
+        self.attempt, self.cand = 0, 0
+        self._start()
+
+    def _start(self) -> None:
+        grasps = self.get("grasps")
+        self.g = grasps[min(self.cand, len(grasps) - 1)]
+        self.phase, self.t_phase = "open", self.ctx.robot.sim_time
+        self.ctx.robot.set_gripper(0.08)
+
+    def _go(self, phase: str, T: np.ndarray, speed: float = 1.0) -> None:
+        self.phase, self.t_phase = phase, self.ctx.robot.sim_time
+        self.ctx.robot.move_to(T, speed)
+
+    def update(self) -> Status:
+        r, now = self.ctx.robot, self.ctx.robot.sim_time
+        try:
+            if self.phase == "open" and now - self.t_phase > 0.3:
+                self._go("pregrasp", pregrasp(self.g.T_world_ee))
+            elif self.phase == "pregrasp" and r.motion_done():
+                self._go("approach", self.g.T_world_ee, speed=0.4)
+            elif self.phase == "approach" and r.motion_done():
+                r.set_gripper(0.0)
+                self.phase, self.t_phase = "close", now
+            elif self.phase == "close" and now - self.t_phase > 0.6:
+                w = r.gripper_width()
+                if w > 0.003:
+                    self.put("/held", self.object_id)
+                    self.feedback_message = f"holding, finger gap {w * 100:.1f} cm"
+                    return Status.SUCCESS
+                if self.attempt >= 1:
+                    return self.fail(f"grasp missed twice (finger gap {w * 1000:.0f} mm)")
+                self.attempt += 1
+                self.cand += 1
+                self.ctx.recover(self.step, f"grasp missed (gap {w * 1000:.0f} mm); regrasp with candidate {self.cand}")
+                r.set_gripper(0.08)
+                self._go("retreat", pregrasp(r.commanded_tcp(), 0.08))
+            elif self.phase == "retreat" and r.motion_done():
+                self._start()
+        except Exception as e:  # Unreachable and friends: report, never crash the tree
+            return self.fail(f"{self.phase}: {e}")
+        self.feedback_message = self.phase
+        return Status.RUNNING
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID:
+            self.ctx.robot.hold()
+
+
+def _moving_rows(op: str, nt: int, ng: int) -> np.ndarray:
+    """Rows of the flow that move rigidly with the hand (tool rows first)."""
+    spec = SKILLS[op]
+    rows = np.zeros(nt + ng, bool)
+    rows[:nt] = True  # tool: the gripper (single-object ops) or the held object (o2o)
+    if spec.kind == "single" and spec.holds == "target":
+        rows[nt:] = True  # the held target moves with the gripper
+    return rows
+
+
+class PredictFlow(StepBehaviour):
+    """Queries (tool:target = 3:1) + scene cloud → flow (Nq, T, 3) → `/step<i>/flow`."""
+
+    def __init__(self, ctx: SkillContext, step: int, op: str, params: dict, text: str, n_queries: int = 128) -> None:
+        super().__init__("Predict flow", ctx, step, reads=("tool_region", "target_region", "obs"),
+                         writes=("flow", "flow_rows", "T_ee0"))
+        self.op, self.params, self.text, self.nq = op, params, text, n_queries
+        self.attempt = 0
+
+    def predict(self, seed_offset: int = 0) -> Status:
+        ctx = self.ctx
+        rng = np.random.default_rng(ctx.seed + 1000 * self.step + seed_offset)
+        nt, ng = self.nq * 3 // 4, self.nq - self.nq * 3 // 4
+        target: Region = self.get("target_region")
+        tool_region: Region | None = self.get("tool_region")
+        tool_pts = tool_region.points if (tool_region is not None and SKILLS[self.op].kind == "o2o") \
+            else ctx.robot.gripper_points(nt)
+        tq = tool_pts[rng.choice(len(tool_pts), nt, replace=len(tool_pts) < nt)]
+        gq = target.points[rng.choice(len(target.points), ng, replace=len(target.points) < ng)]
+        scene = self.get("obs").scene_cloud(ctx.n_scene_points, seed=ctx.seed + self.step)
+        q = FlowQuery(scene=scene, tool=tq, target=gq, text=self.text, op=self.op, params=self.params)
+        flow = ctx.flow.predict(q, seed=ctx.seed + 7 * self.step + seed_offset)
+        rows = _moving_rows(self.op, nt, ng)
+        self.put("flow", flow)
+        self.put("flow_rows", rows)
+        self.put("T_ee0", ctx.robot.tcp())
+        if ctx.tracer is not None:
+            ctx.tracer.log_flow(f"/world/flow/step{self.step}", flow)
+        return Status.SUCCESS
+
+    def update(self) -> Status:
+        try:
+            return self.predict()
+        except (ValueError, GroundingError) as e:
+            return self.fail(f"flow prediction failed: {e}")
+
+
+def flow_sanity(flow: np.ndarray, rows: np.ndarray, op: str, table_z: float = -0.005) -> str | None:
+    """None if the flow is plausible for `op`, else the reason."""
+    if not np.all(np.isfinite(flow)):
+        return "flow has non-finite values"
+    disp = np.linalg.norm(flow[rows, -1] - flow[rows, 0], axis=1)
+    if float(np.median(disp)) > 0.6:
+        return f"flow moves {np.median(disp):.2f} m in one horizon (> 0.6 m)"
+    if float(flow[rows, :, 2].min()) < table_z - 0.01:
+        return "flow moves the manipulated points into the table"
+    if op == "pickup" and float(np.median(flow[rows, -1, 2] - flow[rows, 0, 2])) < 0.005:
+        return "pickup flow does not go up"
+    return None
+
+
+class VerifyFlow(StepBehaviour):
+    """Flow sanity (magnitude, direction for the op, no motion into the table); resample once."""
+
+    def __init__(self, ctx: SkillContext, step: int, op: str, predictor: PredictFlow) -> None:
+        super().__init__("Verify flow", ctx, step, reads=("flow", "flow_rows"))
+        self.op, self.predictor = op, predictor
+
+    def update(self) -> Status:
+        reason = flow_sanity(self.get("flow"), self.get("flow_rows"), self.op)
+        if reason is None:
+            return Status.SUCCESS
+        self.ctx.recover(self.step, f"flow rejected ({reason}); resampled")
+        self.predictor.predict(seed_offset=1)
+        reason = flow_sanity(self.get("flow"), self.get("flow_rows"), self.op)
+        return Status.SUCCESS if reason is None else self.fail(f"flow rejected twice: {reason}")
+
+
+class ExecuteFlow(StepBehaviour):
+    """Flow → per-frame rigid transforms (Kabsch) → TCP waypoints streamed through Ruckig.
+
+    Closed loop: when the horizon's waypoints are used up the step re-grounds,
+    re-predicts and continues until `done()` (the op's observed post-condition)
+    holds, or fails after `max_replans` predictions (progress stalled).
+    """
+
+    def __init__(self, ctx: SkillContext, step: int, op: str, predictor: PredictFlow, ground: list[Ground],
+                 done, max_replans: int = 4) -> None:
+        super().__init__("Execute flow", ctx, step, reads=("flow", "flow_rows", "T_ee0"))
+        self.op, self.predictor, self.grounders, self.done = op, predictor, ground, done
+        self.max_replans = max_replans
+
+    def _load(self) -> None:
+        flow, rows, T0 = self.get("flow"), self.get("flow_rows"), self.get("T_ee0")
+        Ts = flow_to_transforms(flow, rows)  # (T, 4, 4) world-frame motion of the rigid set
+        self.waypoints = [Ts[t] @ T0 for t in range(1, len(Ts))]  # T_world_ee per frame
+        self.i = -1
+
+    def initialise(self) -> None:
+        self.replans = 0
+        self._load()
+
+    def _next(self) -> None:
+        self.i += 1
+        self.ctx.robot.move_to(self.waypoints[self.i], speed=0.6)
+
+    def update(self) -> Status:
+        r = self.ctx.robot
+        try:
+            if self.i < 0:
+                self._next()
+                return Status.RUNNING
+            if not r.motion_done(tol_m=0.01):
+                return Status.RUNNING
+            if self.i + 1 < len(self.waypoints):
+                self._next()
+                return Status.RUNNING
+            reason = self.done()
+            if reason is None:
+                self.feedback_message = f"done after {self.replans + 1} prediction(s)"
+                return Status.SUCCESS
+            if self.replans >= self.max_replans:
+                return self.fail(f"progress stalled after {self.replans + 1} predictions: {reason}")
+            self.replans += 1
+            for g in self.grounders:
+                if g.update() != Status.SUCCESS:
+                    return self.fail(f"re-grounding failed: {g.feedback_message}")
+            self.predictor.predict(seed_offset=10 * self.replans)
+            self._load()
+            self._next()
+            return Status.RUNNING
+        except Exception as e:  # Unreachable waypoints and the like fail the step with the reason
+            return self.fail(f"waypoint {self.i + 1}: {e}")
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID:
+            self.ctx.robot.hold()
+
+
+class Release(StepBehaviour):
+    """Open the gripper, wait, retreat upward; clears `/held`."""
+
+    def __init__(self, ctx: SkillContext, step: int, retreat_m: float = 0.1) -> None:
+        super().__init__("Release", ctx, step, writes=("/held",))
+        self.retreat_m = retreat_m
+
+    def initialise(self) -> None:
+        self.ctx.robot.set_gripper(0.08)
+        self.t0, self.phase = self.ctx.robot.sim_time, "open"
+
+    def update(self) -> Status:
+        r = self.ctx.robot
+        if self.phase == "open" and r.sim_time - self.t0 > 0.5:
+            T = r.tcp()
+            T[2, 3] += self.retreat_m
+            try:
+                r.move_to(T)
+            except Exception as e:
+                return self.fail(f"retreat: {e}")
+            self.phase = "retreat"
+        elif self.phase == "retreat" and r.motion_done():
+            self.put("/held", None)
+            return Status.SUCCESS
+        return Status.RUNNING
+
+
+class Check(StepBehaviour):
+    """The op's post-condition, from a fresh observation."""
+
+    def __init__(self, ctx: SkillContext, step: int, what: str, check) -> None:
+        super().__init__(f"Check: {what}", ctx, step)
+        self.check = check
+
+    def update(self) -> Status:
+        reason = self.check()
+        if reason is None:
+            return Status.SUCCESS
+        return self.fail(reason)

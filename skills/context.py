@@ -1,0 +1,66 @@
+"""Shared per-run context for behaviours, and the sim-time timeout decorator."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Callable
+
+import py_trees
+from py_trees.common import Status
+
+from runtime.spec import ObjectSpec
+
+if TYPE_CHECKING:  # skills never import the simulator; these are type hints only
+    from flow.base import FlowPredictor
+    from grounding.base import Grounder
+    from runtime.interface import RobotInterface
+
+
+@dataclass
+class SkillContext:
+    robot: "RobotInterface"
+    grounder: "Grounder"
+    flow: "FlowPredictor"
+    objects: dict[str, ObjectSpec]
+    seed: int = 0
+    tracer: Any = None  # runtime.trace.Tracer or None
+    recoveries: dict[int, list[str]] = field(default_factory=dict)
+    events: list[dict[str, Any]] = field(default_factory=list)
+    n_scene_points: int = 2048
+
+    def text(self, oid: str) -> str:
+        """The prompt a user would use for this object: "red cup"."""
+        o = self.objects[oid]
+        return f"{o.color_name} {o.type}" if o.color_name else o.type
+
+    def recover(self, step: int, what: str) -> None:
+        self.recoveries.setdefault(step, []).append(what)
+        self.event(step, f"recovery: {what}", "WARN")
+
+    def event(self, step: int, text: str, level: str = "INFO") -> None:
+        self.events.append({"step": step, "sim_time_s": round(self.robot.sim_time, 3), "text": text, "level": level})
+        if self.tracer is not None:
+            self.tracer.log_event(f"/events/step{step}", text, level)
+
+
+class SimTimeout(py_trees.decorators.Decorator):
+    """Like py_trees' Timeout, but on simulated time (py_trees' own uses wall time)."""
+
+    def __init__(self, name: str, child: py_trees.behaviour.Behaviour, duration_s: float,
+                 clock: Callable[[], float]) -> None:
+        super().__init__(name=name, child=child)
+        if not duration_s > 0:
+            raise ValueError(f"`duration_s` must be > 0, got {duration_s}")
+        self.duration_s, self.clock = duration_s, clock
+        self.finish_time = 0.0
+
+    def initialise(self) -> None:
+        self.finish_time = self.clock() + self.duration_s
+        self.feedback_message = ""
+
+    def update(self) -> Status:
+        now = self.clock()
+        if self.decorated.status == Status.RUNNING and now >= self.finish_time:
+            self.feedback_message = f"timed out after {self.duration_s:g} s of simulated time"
+            self.decorated.stop(Status.INVALID)
+            return Status.FAILURE
+        return self.decorated.status

@@ -1,0 +1,114 @@
+"""Grasp affordance: antipodal top-down grasps sampled on a grounded point cloud.
+
+Works on the partial cloud a single RGB-D view gives. The grasp centre comes
+from the region's top slab (rims and top faces are seen from the side-above
+camera); for each candidate closing axis the two contacts are the region's
+extreme points along that axis within the finger band, assuming the object is
+symmetric about its centre where the view is one-sided. Candidates are scored
+for antipodal contact (width fits the hand), clearance from other objects'
+points (collision), reachability (IK through the robot interface) and wrist
+comfort (yaw near the home yaw).
+
+Frames: grasps are T_world_ee (TCP) with z pointing down (approach) and the
+closing axis along the TCP y axis.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+MAX_OPEN_M = 0.08
+R_HOME = np.array([[1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]])  # TCP z down, closing axis = −world y
+
+
+@dataclass
+class GraspCandidate:
+    T_world_ee: np.ndarray  # (4, 4)
+    width_m: float  # object width between the contacts
+    score: float
+    yaw_rad: float
+
+
+@dataclass
+class GraspConfig:
+    n_yaw: int = 12
+    finger_band_m: float = 0.012  # half-width of the finger pad band around the closing axis
+    clearance_m: float = 0.005  # per side, beyond the object
+    min_table_z: float = 0.015  # TCP must stay this far above the table
+    depth_below_top_m: float = 0.03  # how far below the top the fingertips go
+    collision_margin_m: float = 0.012
+
+    def __post_init__(self) -> None:
+        if self.n_yaw < 1:
+            raise ValueError(f"`n_yaw` must be ≥ 1, got {self.n_yaw}")
+        if not 0 < self.depth_below_top_m < 0.2:
+            raise ValueError(f"`depth_below_top_m` must be in (0, 0.2), got {self.depth_below_top_m}")
+
+
+def grasp_pose(center: np.ndarray, yaw: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_euler("z", yaw).as_matrix() @ R_HOME
+    T[:3, 3] = center
+    return T
+
+
+def sample_grasps(region_pts: np.ndarray, obstacles: np.ndarray, reachable: Callable[[np.ndarray], bool],
+                  cfg: GraspConfig | None = None, top_z: float | None = None) -> list[GraspCandidate]:
+    """region_pts (N, 3), obstacles (M, 3) world points of everything else → candidates, best first."""
+    cfg = cfg or GraspConfig()
+    top = float(np.percentile(region_pts[:, 2], 97)) if top_z is None else top_z
+    slab = region_pts[region_pts[:, 2] > top - 0.012]
+    c_xy = slab[:, :2].mean(axis=0) if len(slab) >= 5 else region_pts[:, :2].mean(axis=0)
+    height = top - float(region_pts[:, 2].min())
+    z = max(top - min(cfg.depth_below_top_m, 0.6 * max(height, 0.01)), cfg.min_table_z)
+    band = region_pts[np.abs(region_pts[:, 2] - z) < 0.02]
+    if len(band) < 5:
+        band = region_pts
+    out: list[GraspCandidate] = []
+    for k in range(cfg.n_yaw):
+        yaw = -np.pi / 2 + np.pi * k / cfg.n_yaw  # TCP yaw about world z, within ±90° of home
+        axis = Rotation.from_euler("z", yaw).as_matrix() @ np.array([0.0, -1.0, 0.0])  # closing axis
+        perp = np.array([-axis[1], axis[0], 0.0])
+        rel = band[:, :2] - c_xy
+        along, across = rel @ axis[:2], rel @ perp[:2]
+        on_line = np.abs(across) < cfg.finger_band_m
+        if on_line.sum() < 3:
+            continue
+        half = float(np.max(np.abs(along[on_line])))  # symmetric extent (partial view)
+        width = 2 * half
+        if width + 2 * cfg.clearance_m > MAX_OPEN_M:
+            continue
+        center = np.array([c_xy[0], c_xy[1], z])
+        T = grasp_pose(center, yaw)
+        # collision: obstacle points inside the volume the open fingers sweep down through
+        if len(obstacles):
+            o = obstacles - center
+            o_al, o_ac = o @ axis, o @ perp
+            hit = (np.abs(o_al) < MAX_OPEN_M / 2 + cfg.collision_margin_m) & \
+                  (np.abs(o_ac) < 0.012 + cfg.collision_margin_m) & (o[:, 2] > -0.01) & (o[:, 2] < 0.15)
+            if hit.any():
+                continue
+        if not reachable(T) or not reachable(_lifted(T, 0.12)):
+            continue
+        # antipodal support: observed points near both contacts score higher
+        near_pos = np.sum(on_line & (along > half - 0.01))
+        near_neg = np.sum(on_line & (along < -half + 0.01))
+        antipodal = min(near_pos, near_neg) / max(near_pos, near_neg, 1)
+        comfort = 1.0 - abs(yaw) / np.pi
+        score = 0.5 * antipodal + 0.3 * comfort + 0.2 * (1.0 - width / MAX_OPEN_M)
+        out.append(GraspCandidate(T, width, float(score), float(yaw)))
+    out.sort(key=lambda g: -g.score)
+    return out
+
+
+def _lifted(T: np.ndarray, dz: float) -> np.ndarray:
+    T2 = T.copy()
+    T2[2, 3] += dz
+    return T2
+
+
+def pregrasp(T: np.ndarray, dz: float = 0.12) -> np.ndarray:
+    return _lifted(T, dz)

@@ -1,0 +1,49 @@
+"""Flow → SE(3): weighted Kabsch (SVD) between corresponding point sets.
+
+`kabsch(P, Q, w)` finds the rigid T (4, 4) minimising Σ w_i ||R p_i + t − q_i||²,
+the paper's "ICP-style rigid registration solved with SVD" with known
+correspondences (the flow gives them).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def kabsch(P: np.ndarray, Q: np.ndarray, w: np.ndarray | None = None) -> np.ndarray:
+    """P, Q: (N, 3) corresponding points; w: (N,) non-negative weights → T (4, 4) with Q ≈ T·P."""
+    P, Q = np.asarray(P, dtype=np.float64), np.asarray(Q, dtype=np.float64)
+    if P.shape != Q.shape or P.ndim != 2 or P.shape[1] != 3:
+        raise ValueError(f"P and Q must both be (N, 3), got {P.shape} and {Q.shape}")
+    n = len(P)
+    w = np.ones(n) if w is None else np.asarray(w, dtype=np.float64)
+    if w.shape != (n,) or np.any(w < 0) or w.sum() <= 0:
+        raise ValueError("`w` must be (N,) non-negative weights with a positive sum")
+    w = w / w.sum()
+    cp, cq = w @ P, w @ Q  # weighted centroids (3,)
+    H = (P - cp).T @ ((Q - cq) * w[:, None])  # (3, 3) weighted cross-covariance
+    U, _, Vt = np.linalg.svd(H)
+    d = np.sign(np.linalg.det(Vt.T @ U.T)) or 1.0
+    D = np.diag([1.0, 1.0, d])  # reflection guard
+    R = Vt.T @ D @ U.T
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = cq - R @ cp
+    return T
+
+
+def flow_to_transforms(flow: np.ndarray, rows: np.ndarray | None = None,
+                       weights: np.ndarray | None = None) -> np.ndarray:
+    """flow (Nq, T, 3) → (T, 4, 4): rigid motion of the selected rows from frame 0 to each frame t."""
+    f = flow if rows is None else flow[rows]
+    w = None if weights is None else (weights if rows is None else weights[rows])
+    return np.stack([kabsch(f[:, 0], f[:, t], w) for t in range(f.shape[1])])
+
+
+def rigid_residual(flow: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """(T,) RMS distance between the flow and its rigid fit per frame (m)."""
+    p0 = flow[:, 0]
+    out = []
+    for t in range(flow.shape[1]):
+        pred = p0 @ T[t, :3, :3].T + T[t, :3, 3]
+        out.append(float(np.sqrt(np.mean(np.sum((pred - flow[:, t]) ** 2, axis=1)))))
+    return np.array(out)

@@ -24,6 +24,15 @@ class PlanError(ValueError):
         super().__init__(f"`{key}`: {problem}" + (f" {fix}" if fix else ""))
 
 
+class PlanRefusal(PlanError):
+    """The planner declines: the instruction names an object the scene lacks, is
+    ambiguous, or asks for something no skill does. `reason` is one sentence."""
+
+    def __init__(self, reason: str, key: str = "instruction") -> None:
+        self.reason = reason
+        super().__init__(key, reason)
+
+
 def _ids(objects: Sequence[ObjectSpec]) -> dict[str, ObjectSpec]:
     return {o.id: o for o in objects}
 

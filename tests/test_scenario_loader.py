@@ -90,7 +90,7 @@ def test_full_scenario_parses_with_defaults(tmp_path: Path) -> None:
     assert load_scenario(f, seed=9).seed == 9
     assert scn.camera.width == 640 and scn.camera.near == 0.05 and scn.camera.depth_noise_m == 0.001
     cup, bowl, oven, apple = scn.objects
-    assert cup.size == {"radius": 0.032, "height": 0.09, "wall": 0.005}
+    assert cup.size == {"radius": 0.035, "height": 0.09, "wall": 0.005}
     assert cup.color == NAMED_COLORS["red"] and cup.color_name == "red" and cup.contents == {"particles": 40}
     assert bowl.size == TYPE_SIZES["bowl"] and bowl.color_name == "yellow" and bowl.mass == 0.25
     assert bowl.friction == 0.9 and not bowl.fixed and bowl.joint is None

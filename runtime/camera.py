@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pybullet as p
+from runtime._pb import p
 
 from grounding.base import Observation
 from runtime.spec import CameraSpec

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
-import pybullet as p
+from runtime._pb import p
 
 from runtime.spec import TYPE_MASS, ObjectSpec
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
-import pybullet_data
+from runtime._pb import p, pybullet_data
+
 from scipy.spatial.transform import Rotation
 
 ARM_JOINTS = list(range(7))

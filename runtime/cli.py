@@ -1,0 +1,180 @@
+"""`bridgeact` command line (CONTRACTS §3).
+
+Heavy modules (pybullet, torch, transformers, open3d) are imported inside the
+commands, so `bridgeact --help` is instant. Exit codes: 0 success, 1 task
+failed, 2 bad input (one paragraph on stderr, no traceback).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any, Sequence
+
+GROUNDERS = ("oracle",)
+FLOWS = ("keypoint",)
+POLICIES = ("affordance",)
+
+
+class BadInput(Exception):
+    """Bad input: printed as one paragraph, exit 2."""
+
+
+def _common(p: argparse.ArgumentParser, planner_help: str) -> None:
+    p.add_argument("--seed", type=int, default=None, help="seed (default: the scenario's `seed`)")
+    p.add_argument("--planner", default=None, help=planner_help)
+    p.add_argument("--grounder", default="oracle", help=f"region grounder: {', '.join(GROUNDERS)} (default oracle)")
+    p.add_argument("--flow", default="keypoint", help=f"flow predictor: {', '.join(FLOWS)} (default keypoint)")
+    p.add_argument("--policy", default="affordance", help=f"policy: {', '.join(POLICIES)} (default affordance)")
+    p.add_argument("--renderer", default="auto", choices=("auto", "egl", "tiny"), help="camera renderer")
+    p.add_argument("--rerun", metavar="OUT.rrd", default=None, help="write a Rerun recording")
+    p.add_argument("--json", metavar="OUT.json", default=None, help="write the result JSON")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    planner_help = ("instruction → plan model: smollm2 (embedded, offline; default), rules, "
+                    "hf:<local path>, openai:<model> (OPENAI_BASE_URL / OPENAI_API_KEY)")
+    ap = argparse.ArgumentParser(prog="bridgeact", description="Natural-language commands → traceable Franka "
+                                 "motion from affordances learned on human demonstrations (BridgeACT).")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    p = sub.add_parser("run", help="run a scenario YAML")
+    p.add_argument("scenario")
+    _common(p, planner_help)
+    p = sub.add_parser("do", help="plan an instruction in a scene, show the tree, run it")
+    p.add_argument("instruction")
+    p.add_argument("--scene", required=True, help="scenario YAML giving the scene")
+    _common(p, planner_help)
+    p = sub.add_parser("plan", help="print the plan JSON for an instruction")
+    p.add_argument("instruction")
+    p.add_argument("--scene", required=True)
+    p.add_argument("--planner", default=None, help=planner_help)
+    p = sub.add_parser("regress", help="run scenarios × seeds and print a success table")
+    p.add_argument("paths", nargs="+", help="scenario files or folders")
+    p.add_argument("--seeds", type=int, default=10, help="seeds 0..K-1 (default 10)")
+    p.add_argument("--jobs", type=int, default=1, help="parallel worker processes")
+    for a, d, h in (("--grounder", "oracle", "grounder"), ("--flow", "keypoint", "flow predictor"),
+                    ("--policy", "affordance", "policy")):
+        p.add_argument(a, default=d, help=h)
+    p.add_argument("--planner", default=None, help=planner_help)
+    p.add_argument("--json", metavar="OUT.json", default=None)
+    return ap
+
+
+def _check_names(args: argparse.Namespace) -> None:
+    for attr, known in (("grounder", GROUNDERS), ("flow", FLOWS), ("policy", POLICIES)):
+        v = getattr(args, attr, None)
+        if v is not None and v not in known:
+            raise BadInput(f"--{attr}: `{v}` is not a known {attr}. Use one of: {', '.join(known)}.")
+
+
+def _load(path: str, seed: int | None):
+    from runtime.scenario import ScenarioError, load_scenario
+
+    try:
+        return load_scenario(path, seed=seed)
+    except ScenarioError as e:
+        raise BadInput(str(e)) from None
+
+
+def resolve_steps(scn, planner: str | None, instruction: str | None = None):
+    """Explicit `steps:` (canonicalised) or the planner's plan for the instruction."""
+    from agent.plan import PlanError, canonicalize
+
+    if instruction is None and scn.steps:
+        return canonicalize(scn.steps, scn.objects)
+    text = instruction or scn.instruction
+    from agent.api import DEFAULT_PLANNER, UnknownPlanner, plan_instruction
+
+    try:
+        return plan_instruction(text, scn.objects, planner or DEFAULT_PLANNER)
+    except UnknownPlanner as e:
+        raise BadInput(f"--planner: {e.args[0] if e.args else e}") from None
+    except PlanError as e:
+        raise BadInput(f"{scn.path}: cannot plan {text!r}: {e}") from None
+
+
+def _write_json(path: str | None, obj: Any) -> None:
+    if path:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        Path(path).write_text(json.dumps(obj, indent=2) + "\n")
+
+
+def _print_result(r: dict[str, Any]) -> None:
+    mark = "SUCCESS" if r["success"] else "FAILED"
+    print(f"{r['scenario']} seed {r['seed']}: {mark}  (sim {r['sim_time_s']:.1f} s, wall {r['wall_time_s']:.1f} s)")
+    for i, s in enumerate(r["steps"]):
+        rec = f", {s['recoveries']} recovery" if s["recoveries"] else ""
+        print(f"  [{i}] {s['op']:<8} {s['status']:<8} {s['sim_time_s']:5.1f} s{rec}")
+    for p in r["predicates"]:
+        print(f"  {'✓' if p['holds'] else '✗'} {p['predicate']}({p.get('what')}) = {p['value']}")
+    if r["failure"]:
+        f = r["failure"]
+        print(f"  failure at step {f['step']} ({f['op']}): {f['reason']}")
+
+
+def cmd_run(args: argparse.Namespace, instruction: str | None = None) -> int:
+    from runtime.executor import RunOptions, run_steps
+
+    _check_names(args)
+    scn = _load(args.scene if instruction else args.scenario, args.seed)
+    steps = resolve_steps(scn, args.planner, instruction)
+    if instruction:
+        from agent.plan import plan_to_dict
+        from skills.context import SkillContext  # noqa: F401 - tree display below needs skills
+        print(json.dumps(plan_to_dict(steps, instruction)))
+    opts = RunOptions(seed=scn.seed, policy=args.policy, grounder=args.grounder, flow=args.flow,
+                      rerun=args.rerun, renderer=args.renderer)
+    r = run_steps(scn, steps, opts)
+    _write_json(args.json, r)
+    _print_result(r)
+    if r.get("interrupted"):
+        return 130
+    return 0 if r["success"] else 1
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    from agent.plan import plan_to_dict
+
+    scn = _load(args.scene, None)
+    steps = resolve_steps(scn, args.planner, args.instruction)
+    print(json.dumps(plan_to_dict(steps, args.instruction), indent=2))
+    return 0
+
+
+def cmd_regress(args: argparse.Namespace) -> int:
+    from runtime.regress import collect, format_table, regress
+
+    _check_names(args)
+    if args.seeds < 1 or args.jobs < 1:
+        raise BadInput("--seeds and --jobs must be ≥ 1.")
+    files = collect(args.paths)
+    if not files:
+        raise BadInput(f"no scenario files (*.yaml) under {' '.join(args.paths)}.")
+    scns = [_load(str(f), None) for f in files]
+    report = regress(scns, args.seeds, args.jobs, policy=args.policy, grounder=args.grounder,
+                     flow=args.flow, planner=args.planner, resolve=resolve_steps)
+    _write_json(args.json, report)
+    print(format_table(report))
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        if args.cmd == "run":
+            return cmd_run(args)
+        if args.cmd == "do":
+            return cmd_run(args, instruction=args.instruction)
+        if args.cmd == "plan":
+            return cmd_plan(args)
+        if args.cmd == "regress":
+            return cmd_regress(args)
+    except BadInput as e:
+        print(f"bridgeact: {e}", file=sys.stderr)
+        return 2
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -14,7 +14,11 @@ from typing import Any, Sequence
 
 GROUNDERS = ("oracle",)
 FLOWS = ("keypoint",)
-POLICIES = ("affordance",)
+
+def _policies() -> tuple[str, ...]:
+    from runtime.policies import POLICIES
+
+    return tuple(POLICIES)
 
 
 class BadInput(Exception):
@@ -26,7 +30,7 @@ def _common(p: argparse.ArgumentParser, planner_help: str) -> None:
     p.add_argument("--planner", default=None, help=planner_help)
     p.add_argument("--grounder", default="oracle", help=f"region grounder: {', '.join(GROUNDERS)} (default oracle)")
     p.add_argument("--flow", default="keypoint", help=f"flow predictor: {', '.join(FLOWS)} (default keypoint)")
-    p.add_argument("--policy", default="affordance", help=f"policy: {', '.join(POLICIES)} (default affordance)")
+    p.add_argument("--policy", default="affordance", help=f"policy: {', '.join(_policies())} (default affordance)")
     p.add_argument("--renderer", default="auto", choices=("auto", "egl", "tiny"), help="camera renderer")
     p.add_argument("--rerun", metavar="OUT.rrd", default=None, help="write a Rerun recording")
     p.add_argument("--json", metavar="OUT.json", default=None, help="write the result JSON")
@@ -62,7 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _check_names(args: argparse.Namespace) -> None:
-    for attr, known in (("grounder", GROUNDERS), ("flow", FLOWS), ("policy", POLICIES)):
+    for attr, known in (("grounder", GROUNDERS), ("flow", FLOWS), ("policy", _policies())):
         v = getattr(args, attr, None)
         if v is not None and v not in known:
             raise BadInput(f"--{attr}: `{v}` is not a known {attr}. Use one of: {', '.join(known)}.")

@@ -36,8 +36,6 @@ class RunOptions:
             raise ValueError(f"`seed` must be ≥ 0, got {self.seed}")
 
 
-POLICIES = ("affordance",)
-
 
 def _step_nodes(root: py_trees.composites.Sequence) -> list[py_trees.behaviour.Behaviour]:
     plan = root.children[0] if isinstance(root, py_trees.decorators.Decorator) else root
@@ -61,11 +59,10 @@ def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, A
     from runtime.scenario import apply_randomization
     from runtime.trace import Tracer
     from runtime.world import World
+    from runtime.policies import get_policy
     from skills.context import SimTimeout, SkillContext
-    from skills.ops import build_tree
 
-    if opts.policy not in POLICIES:
-        raise KeyError(f"unknown policy `{opts.policy}`; known: {', '.join(POLICIES)}")
+    build_tree = get_policy(opts.policy)
     wall0 = time.perf_counter()
     world_scn = apply_randomization(scn, opts.seed)
     py_trees.blackboard.Blackboard.clear()
@@ -78,7 +75,7 @@ def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, A
                               "plan": {"steps": [s.to_dict() for s in steps]}, "steps": [],
                               "predicates": [], "sim_time_s": 0.0, "wall_time_s": 0.0,
                               "options": {"policy": opts.policy, "grounder": opts.grounder, "flow": opts.flow}}
-    plan = build_tree(ctx, steps)
+    plan = build_tree(ctx, steps, world)
     root = SimTimeout("task", plan, scn.time_s, clock=lambda: world.sim_time)
     nodes = _step_nodes(root)
     started: dict[int, float] = {}

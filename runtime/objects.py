@@ -25,6 +25,11 @@ class Built:
     parts: dict[str, int] = field(default_factory=dict)  # part name → link index (-1 base)
     inner_radius: float = 0.0  # containers: usable inner radius
     extra_bodies: list[int] = field(default_factory=list)  # e.g. particles
+    joint: int | None = None  # articulated types: the door/drawer joint index
+    joint_range: tuple[float, float] = (0.0, 0.0)  # (closed, open) joint positions
+    # Called by World every MONITOR_EVERY physics steps (button latch, fruit split, ...).
+    monitor: Callable[["Built", int], None] | None = None
+    state: dict = field(default_factory=dict)  # monitor state, read by predicates
 
 
 def _rgba(spec: ObjectSpec) -> list[float]:

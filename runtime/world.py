@@ -25,6 +25,7 @@ from runtime.robot import Panda, pose_matrix
 from runtime.spec import Scenario
 
 PHYSICS_HZ = 240
+MONITOR_EVERY = 4  # physics steps between object monitors (60 Hz)
 TABLE_COLOR = [0.72, 0.62, 0.5, 1.0]
 
 
@@ -88,6 +89,7 @@ class World:
                                  f"built by this version (built: {', '.join(BUILDERS)})")
             self.objects[spec.id] = BUILDERS[spec.type](spec, cid)
         self.body_to_id = {b.body: oid for oid, b in self.objects.items()}
+        self._monitored = [b for b in self.objects.values() if b.monitor is not None]
         self.labels = self._labels()
         self.rng = np.random.default_rng(seed)
         self.camera = Camera(scn.camera, cid, self.egl, np.random.default_rng(seed + 7919))
@@ -104,6 +106,9 @@ class World:
             p.stepSimulation(physicsClientId=self.cid)
             self.steps += 1
             self.sim_time = self.steps * self.dt
+            if self.steps % MONITOR_EVERY == 0:
+                for b in self._monitored:
+                    b.monitor(b, self.cid)
 
     def settle(self, seconds: float) -> None:
         self.step(int(round(seconds * PHYSICS_HZ)))

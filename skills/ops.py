@@ -120,3 +120,8 @@ def build_tree(ctx: SkillContext, steps: list[Step]) -> py_trees.composites.Sequ
                                       f"(available: {', '.join(FACTORIES)})")
         children.append(FACTORIES[s.op](ctx, i, s))
     return _seq("plan", children)
+
+
+def build_affordance_tree(ctx: SkillContext, steps: list[Step], world: object = None) -> py_trees.composites.Sequence:
+    """Policy `affordance`: the world handle is ignored — only ctx.robot (a real robot's view) is used."""
+    return build_tree(ctx, steps)

@@ -1,21 +1,39 @@
-"""Import pybullet without its C-level build banner on stdout."""
+"""pybullet import and a guard that keeps its C-level chatter off the terminal.
+
+pybullet prints its build banner, EGL device choice and renderer vendor
+straight to file descriptors 1/2; `quiet()` points both at /dev/null for the
+duration (set BRIDGEACT_VERBOSE=1 to see them).
+"""
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
+from typing import Iterator
 
-if os.environ.get("BRIDGEACT_VERBOSE"):
-    import pybullet as p
-else:
+
+@contextlib.contextmanager
+def quiet() -> Iterator[None]:
+    if os.environ.get("BRIDGEACT_VERBOSE"):
+        yield
+        return
     sys.stdout.flush()
-    _saved, _null = os.dup(1), os.open(os.devnull, os.O_WRONLY)
-    os.dup2(_null, 1)
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    null = os.open(os.devnull, os.O_WRONLY)
     try:
-        import pybullet as p
+        os.dup2(null, 1)
+        os.dup2(null, 2)
+        yield
     finally:
-        os.dup2(_saved, 1)
-        os.close(_saved)
-        os.close(_null)
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, null):
+            os.close(fd)
+
+
+with quiet():
+    import pybullet as p
 import pybullet_data
 
-__all__ = ["p", "pybullet_data"]
+__all__ = ["p", "pybullet_data", "quiet"]

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from runtime._pb import p
+from runtime._pb import p, quiet
 
 from grounding.base import Observation
 from runtime.spec import CameraSpec
@@ -48,9 +48,10 @@ class Camera:
 
     def capture(self, sim_time_s: float, labels: dict[int, str]) -> Observation:
         s = self.spec
-        _, _, rgba, zbuf, seg = p.getCameraImage(
-            s.width, s.height, self.view, self.proj, renderer=self.renderer,
-            flags=p.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX, physicsClientId=self.cid)
+        with quiet():  # the EGL renderer prints its GL vendor on first use
+            _, _, rgba, zbuf, seg = p.getCameraImage(
+                s.width, s.height, self.view, self.proj, renderer=self.renderer,
+                flags=p.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX, physicsClientId=self.cid)
         rgba = np.reshape(np.asarray(rgba, dtype=np.uint8), (s.height, s.width, 4))
         zbuf = np.reshape(np.asarray(zbuf, dtype=np.float32), (s.height, s.width))
         seg = np.reshape(np.asarray(seg, dtype=np.int64), (s.height, s.width))

@@ -21,6 +21,31 @@ def _policies() -> tuple[str, ...]:
     return tuple(POLICIES)
 
 
+# Subcommands implemented elsewhere: name → ("module:function", help). Each takes its own
+# argv list and returns an exit code; imported only when called (keeps --help instant).
+EXTERNAL: dict[str, tuple[str, str]] = {
+    "data": ("flow.data.cli:main", "data engine: record / build / check / show demonstration datasets"),
+    "train": ("flow.train:main", "train the flow diffusion model"),
+    "eval-flow": ("flow.evaluate:main", "ADE/FDE of flow predictors on held-out objects"),
+}
+
+
+def _external_available(target: str) -> bool:
+    import importlib.util
+
+    try:
+        return importlib.util.find_spec(target.split(":")[0]) is not None
+    except ModuleNotFoundError:
+        return False
+
+
+def run_external(name: str, argv: list[str]) -> int:
+    import importlib
+
+    mod, fn = EXTERNAL[name][0].split(":")
+    return int(getattr(importlib.import_module(mod), fn)(argv) or 0)
+
+
 class BadInput(Exception):
     """Bad input: printed as one paragraph, exit 2."""
 
@@ -62,6 +87,10 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument(a, default=d, help=h)
     p.add_argument("--planner", default=None, help=planner_help)
     p.add_argument("--json", metavar="OUT.json", default=None)
+    for name, (target, help_) in EXTERNAL.items():
+        if _external_available(target):
+            q = sub.add_parser(name, help=help_, add_help=False)
+            q.add_argument("rest", nargs=argparse.REMAINDER)
     return ap
 
 
@@ -125,10 +154,10 @@ def cmd_run(args: argparse.Namespace, instruction: str | None = None) -> int:
     steps = resolve_steps(scn, args.planner, instruction)
     if instruction:
         from agent.plan import plan_to_dict
-        from skills.context import SkillContext  # noqa: F401 - tree display below needs skills
+
         print(json.dumps(plan_to_dict(steps, instruction)))
     opts = RunOptions(seed=scn.seed, policy=args.policy, grounder=args.grounder, flow=args.flow,
-                      rerun=args.rerun, renderer=args.renderer)
+                      rerun=args.rerun, renderer=args.renderer, show_tree=instruction is not None)
     r = run_steps(scn, steps, opts)
     _write_json(args.json, r)
     _print_result(r)
@@ -164,6 +193,9 @@ def cmd_regress(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in EXTERNAL and _external_available(EXTERNAL[argv[0]][0]):
+        return run_external(argv[0], argv[1:])
     args = build_parser().parse_args(argv)
     try:
         if args.cmd == "run":

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 import py_trees
 from py_trees.common import Status
@@ -28,6 +28,10 @@ class RunOptions:
     rerun: str | None = None
     renderer: str = "auto"
     camera_every_ticks: int = 10
+    embodiment: str = "franka"  # scripted policy: "franka" or "hand"
+    show_tree: bool = False  # print the behaviour tree before running (`bridgeact do`)
+    # Called after every tick with (world, tick): recorders, fault injection. Privileged.
+    on_tick: Callable[[Any, int], None] | None = None
 
     def __post_init__(self) -> None:
         if not 1.0 <= self.tick_hz <= 240.0:
@@ -78,6 +82,8 @@ def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, A
     plan = build_tree(ctx, steps, world)
     root = SimTimeout("task", plan, scn.time_s, clock=lambda: world.sim_time)
     nodes = _step_nodes(root)
+    if opts.show_tree:
+        print(py_trees.display.unicode_tree(root), flush=True)
     started: dict[int, float] = {}
     ended: dict[int, float] = {}
     substeps = max(1, int(round(240.0 / opts.tick_hz)))
@@ -102,6 +108,8 @@ def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, A
                     if tick == 0:
                         tracer.log_points("/world/scene_cloud", obs.scene_cloud(4096)[:, :3],
                                           obs.scene_cloud(4096)[:, 3:])
+            if opts.on_tick is not None:
+                opts.on_tick(world, tick)
             if root.status != Status.RUNNING:
                 break
             world.step(substeps)

@@ -8,13 +8,10 @@ predicates use.
 """
 from __future__ import annotations
 
-import contextlib
-import os
 import pkgutil
-import sys
 
 import numpy as np
-from runtime._pb import p, pybullet_data
+from runtime._pb import p, pybullet_data, quiet
 
 
 from grounding.base import Observation
@@ -33,30 +30,12 @@ class WorldError(RuntimeError):
     pass
 
 
-@contextlib.contextmanager
-def quiet_stdout():
-    """Silence pybullet's C-level banner/EGL chatter on fd 1 (set BRIDGEACT_VERBOSE=1 to keep it)."""
-    if os.environ.get("BRIDGEACT_VERBOSE"):
-        yield
-        return
-    sys.stdout.flush()
-    saved = os.dup(1)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
-
-
 def _load_egl(cid: int) -> bool:
     egl = pkgutil.get_loader("eglRenderer")
     if egl is None:
         return False
     try:
-        with quiet_stdout():
+        with quiet():
             return p.loadPlugin(egl.get_filename(), "_eglRendererPlugin", physicsClientId=cid) >= 0
     except Exception:  # noqa: BLE001 - plugin load failures fall back to TinyRenderer
         return False
@@ -154,7 +133,7 @@ class World:
     def close(self) -> None:
         self.robot.close()
         try:
-            with quiet_stdout():
+            with quiet():
                 p.disconnect(self.cid)
         except p.error:
             pass

@@ -157,7 +157,8 @@ def cmd_run(args: argparse.Namespace, instruction: str | None = None) -> int:
 
         print(json.dumps(plan_to_dict(steps, instruction)))
     opts = RunOptions(seed=scn.seed, policy=args.policy, grounder=args.grounder, flow=args.flow,
-                      rerun=args.rerun, renderer=args.renderer, show_tree=instruction is not None)
+                      rerun=args.rerun, renderer=args.renderer, show_tree=instruction is not None,
+                      announce=True)
     r = run_steps(scn, steps, opts)
     _write_json(args.json, r)
     _print_result(r)

@@ -8,6 +8,7 @@ interrupted (Ctrl-C).
 """
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -30,6 +31,7 @@ class RunOptions:
     camera_every_ticks: int = 10
     embodiment: str = "franka"  # scripted policy: "franka" or "hand"
     show_tree: bool = False  # print the behaviour tree before running (`bridgeact do`)
+    announce: bool = False  # one stderr line when ticking starts (the CLI sets it)
     # Called after every tick with (world, tick): recorders, fault injection. Privileged.
     on_tick: Callable[[Any, int], None] | None = None
 
@@ -84,6 +86,9 @@ def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, A
     nodes = _step_nodes(root)
     if opts.show_tree:
         print(py_trees.display.unicode_tree(root), flush=True)
+    if opts.announce:
+        print(f"bridgeact: running {scn.name} seed {opts.seed} (policy {opts.policy}, grounder {opts.grounder}, "
+              f"flow {opts.flow}; {len(steps)} steps, limit {scn.time_s:g} s sim)", file=sys.stderr, flush=True)
     started: dict[int, float] = {}
     ended: dict[int, float] = {}
     substeps = max(1, int(round(240.0 / opts.tick_hz)))

@@ -75,3 +75,22 @@ def test_help_is_fast():
     p = _cli("--help")
     assert p.returncode == 0 and "regress" in p.stdout
     assert time.perf_counter() - t < 5.0
+
+
+def test_ctrl_c_still_writes_the_result(root, tmp_path):
+    import signal
+    import time
+
+    out = tmp_path / "int.json"
+    proc = subprocess.Popen([str(BIN / "bridgeact"), "run", str(root / "scenarios/place_cup_on_plate.yaml"),
+                             "--json", str(out), "--renderer", "tiny"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    assert "running place_cup_on_plate" in proc.stderr.readline()  # world built, tree ticking
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    r = json.loads(out.read_text())
+    assert r["interrupted"] is True and r["success"] is False
+    assert "Ctrl-C" in r["failure"]["reason"]
+    assert len(r["steps"]) == 3

@@ -137,7 +137,7 @@ def canonicalize(steps: Iterable[Step], objects: Sequence[ObjectSpec]) -> list[S
             continue
         need = s.tool if spec.holds == "tool" else s.target if spec.holds == "target" else None
         if need is not None and held != need:
-            out.append(_grasp_for(need, objects, spec.region if spec.holds == "target" else None))
+            out.append(_grasp_for(need, objects, None))  # region "handle" for handle types only
             held = need
         out.append(s)
         if spec.releases:

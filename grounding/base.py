@@ -27,6 +27,9 @@ class Observation:
     T_world_cam: np.ndarray
     sim_time_s: float = 0.0
     seg: np.ndarray | None = None  # privileged
+    # Pixels of the robot's own body (H, W) bool: what a self-filter computes from the URDF
+    # at the measured joints (cf. ROS robot_self_filter). Not privileged: the robot knows itself.
+    self_mask: np.ndarray | None = None
     labels: dict[int, str] | None = None  # privileged: seg value → "<object id>" or "<id>/<part>"
 
     def points(self, mask: np.ndarray | None = None, stride: int = 1) -> tuple[np.ndarray, np.ndarray]:
@@ -94,7 +97,7 @@ def register_grounder(name: str) -> Callable[[Callable[..., Grounder]], Callable
 
 
 def make_grounder(name: str, **kwargs: Any) -> Grounder:
-    from grounding import oracle  # noqa: F401  (registers `oracle`)
+    from grounding import oracle, rgbd  # noqa: F401  (register `oracle`, `rgbd`)
 
     if name not in GROUNDERS:
         raise KeyError(f"unknown grounder `{name}`; known: {', '.join(sorted(GROUNDERS))}")

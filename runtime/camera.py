@@ -59,6 +59,8 @@ class Camera:
         depth[zbuf >= 1.0] = 0.0  # background: no return
         if s.depth_noise_m > 0:
             depth = depth + self.rng.normal(0.0, s.depth_noise_m, depth.shape).astype(np.float32)
+        seg = seg.astype(np.int32)
+        robot = [v for v, name in labels.items() if name == "robot"]
         return Observation(rgb=rgba[..., :3].copy(), depth=depth, K=self.K.copy(),
                            T_world_cam=self.T_world_cam.copy(), sim_time_s=sim_time_s,
-                           seg=seg.astype(np.int32), labels=dict(labels))
+                           seg=seg, labels=dict(labels), self_mask=np.isin(seg, robot))

@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
-GROUNDERS = ("oracle",)
+GROUNDERS = ("rgbd", "oracle")
 FLOWS = ("keypoint",)
 
 def _policies() -> tuple[str, ...]:
@@ -53,7 +53,8 @@ class BadInput(Exception):
 def _common(p: argparse.ArgumentParser, planner_help: str) -> None:
     p.add_argument("--seed", type=int, default=None, help="seed (default: the scenario's `seed`)")
     p.add_argument("--planner", default=None, help=planner_help)
-    p.add_argument("--grounder", default="oracle", help=f"region grounder: {', '.join(GROUNDERS)} (default oracle)")
+    p.add_argument("--grounder", default="rgbd", help=f"region grounder: {', '.join(GROUNDERS)} (default rgbd; "
+                   "oracle reads simulator labels)")
     p.add_argument("--flow", default="keypoint", help=f"flow predictor: {', '.join(FLOWS)} (default keypoint)")
     p.add_argument("--policy", default="affordance", help=f"policy: {', '.join(_policies())} (default affordance)")
     p.add_argument("--renderer", default="auto", choices=("auto", "egl", "tiny"), help="camera renderer")
@@ -82,7 +83,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("paths", nargs="+", help="scenario files or folders")
     p.add_argument("--seeds", type=int, default=10, help="seeds 0..K-1 (default 10)")
     p.add_argument("--jobs", type=int, default=1, help="parallel worker processes")
-    for a, d, h in (("--grounder", "oracle", "grounder"), ("--flow", "keypoint", "flow predictor"),
+    for a, d, h in (("--grounder", "rgbd", "grounder"), ("--flow", "keypoint", "flow predictor"),
                     ("--policy", "affordance", "policy")):
         p.add_argument(a, default=d, help=h)
     p.add_argument("--planner", default=None, help=planner_help)

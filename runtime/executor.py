@@ -23,7 +23,7 @@ from runtime.spec import Scenario, Step
 class RunOptions:
     seed: int = 0
     policy: str = "affordance"
-    grounder: str = "oracle"
+    grounder: str = "rgbd"
     flow: str = "keypoint"
     tick_hz: float = 20.0
     rerun: str | None = None
@@ -91,6 +91,7 @@ def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, A
               f"flow {opts.flow}; {len(steps)} steps, limit {scn.time_s:g} s sim)", file=sys.stderr, flush=True)
     started: dict[int, float] = {}
     ended: dict[int, float] = {}
+    final: dict[int, str] = {}  # status when each step ended (a later stop() resets nodes)
     substeps = max(1, int(round(240.0 / opts.tick_hz)))
     tick = 0
     interrupted = error = None
@@ -103,6 +104,7 @@ def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, A
                     started[i] = world.sim_time
                 if n.status in (Status.SUCCESS, Status.FAILURE) and i not in ended:
                     ended[i] = world.sim_time
+                    final[i] = n.status.name
             tracer.log_tree(root)
             if tracer.enabled:
                 tracer.log_tcp(robot.tcp(), robot.gripper_width())
@@ -127,9 +129,7 @@ def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, A
         root.stop(Status.INVALID) if root.status == Status.RUNNING else None
         world.settle(1.0) if interrupted is None else None
         for i, (s, n) in enumerate(zip(steps, nodes)):
-            status = n.status.name if n.status != Status.INVALID or i in ended else "NOT_RUN"
-            if i in started and i not in ended and status != "SUCCESS":
-                status = "FAILURE"
+            status = final.get(i, "FAILURE" if i in started else "NOT_RUN")
             result["steps"].append({"op": s.op, "target": s.target, **({"tool": s.tool} if s.tool else {}),
                                     "status": status, "recoveries": len(ctx.recoveries.get(i, [])),
                                     "recovery_log": ctx.recoveries.get(i, []),

@@ -253,10 +253,11 @@ class ExecuteFlow(StepBehaviour):
     """
 
     def __init__(self, ctx: SkillContext, step: int, op: str, predictor: PredictFlow, ground: list[Ground],
-                 done, max_replans: int = 4) -> None:
+                 done, max_replans: int = 4, waypoint_timeout_s: float = 4.0) -> None:
         super().__init__("Execute flow", ctx, step, reads=("flow", "flow_rows", "T_ee0"))
         self.op, self.predictor, self.grounders, self.done = op, predictor, ground, done
-        self.max_replans = max_replans
+        self.max_replans, self.waypoint_timeout_s = max_replans, waypoint_timeout_s
+        self.t_waypoint = 0.0
 
     def _load(self) -> None:
         flow, rows, T0 = self.get("flow"), self.get("flow_rows"), self.get("T_ee0")
@@ -270,6 +271,7 @@ class ExecuteFlow(StepBehaviour):
 
     def _next(self) -> None:
         self.i += 1
+        self.t_waypoint = self.ctx.robot.sim_time
         self.ctx.robot.move_to(self.waypoints[self.i], speed=0.6)
 
     def update(self) -> Status:
@@ -278,8 +280,13 @@ class ExecuteFlow(StepBehaviour):
             if self.i < 0:
                 self._next()
                 return Status.RUNNING
-            if not r.motion_done(tol_m=0.01):
+            blocked = r.sim_time - self.t_waypoint > self.waypoint_timeout_s
+            if not r.motion_done(tol_m=0.01) and not blocked:
                 return Status.RUNNING
+            if blocked:  # contact stops the hand short of the waypoint: re-observe and re-plan
+                self.ctx.event(self.step, f"waypoint {self.i + 1} not reached in {self.waypoint_timeout_s:g} s")
+                self.i = len(self.waypoints) - 1
+                self.ctx.robot.hold()
             if self.i + 1 < len(self.waypoints):
                 self._next()
                 return Status.RUNNING

@@ -88,9 +88,11 @@ def place_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Beha
 
     def relation(xy_tol: float, z_tol: float) -> Callable[[], str | None]:
         def check() -> str | None:
+            # The support does not move during place: judge against its region as grounded
+            # at the start of the step, before the arm and the held object occlude it.
+            tgt = py_trees.blackboard.Blackboard.get(f"/step{i}/target_region").points
             try:
                 tool = _observe_region(ctx, step.tool).points
-                tgt = _observe_region(ctx, step.target).points
             except GroundingError as e:
                 return str(e)
             top = float(np.percentile(tgt[:, 2], 95))
@@ -105,7 +107,7 @@ def place_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Beha
 
     return _seq(f"{i}: place {step.tool} on {step.target}", [
         g_tool, g_target, predict, VerifyFlow(ctx, i, "place", predict),
-        ExecuteFlow(ctx, i, "place", predict, [g_tool, g_target], relation(0.03, 0.035)),
+        ExecuteFlow(ctx, i, "place", predict, [g_tool], relation(0.03, 0.035)),
         Release(ctx, i),
         Check(ctx, i, f"{step.tool} on {step.target}", relation(0.04, 0.02)),
     ])

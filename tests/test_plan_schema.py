@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 
 from agent.plan import PlanError, PlanRefusal, canonicalize, plan_to_dict, validate_steps
-from tests._planner_scene import scene
+from agent.planners.demo import scene
 
 OBJS = scene()
 

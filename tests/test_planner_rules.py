@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from agent.api import DEFAULT_PLANNER, PlanRefusal, UnknownPlanner, plan_instruction, planner_names
-from tests._planner_scene import scene
+from agent.planners.demo import scene
 
 OBJS = scene()
 

@@ -70,9 +70,9 @@ def load_cases(path: Path = HERE / "cases.yaml") -> list[tuple[str, str, str]]:
 
 
 def run(planner: str, limit: int | None = None, scene: str | None = None,
-        verbose: bool = False) -> dict[str, Any]:
+        verbose: bool = False, cases_file: Path = HERE / "cases.yaml") -> dict[str, Any]:
     scenes = load_scenes()
-    cases = [c for c in load_cases() if scene is None or c[0] == scene]
+    cases = [c for c in load_cases(cases_file) if scene is None or c[0] == scene]
     if limit:
         cases = cases[:limit]
     rows, times = [], []
@@ -117,12 +117,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--planner", default="rules")
     ap.add_argument("--limit", type=int, default=None)
     ap.add_argument("--scene", default=None)
+    ap.add_argument("--cases", default=str(HERE / "cases.yaml"),
+                    help="cases file (cases.yaml; heldout.yaml: verbs the lexicon lacks)")
     ap.add_argument("--json", default=None, help="write summary + per-case rows here")
     ap.add_argument("-v", "--verbose", action="store_true", help="print failures")
     a = ap.parse_args(argv)
-    res = run(a.planner, a.limit, a.scene, a.verbose)
+    res = run(a.planner, a.limit, a.scene, a.verbose, Path(a.cases))
     s = res["summary"]
-    print(f"{s['planner']}: {s['cases']} cases | exact {s['accuracy']:.1%} "
+    print(f"{s['planner']} on {Path(a.cases).name}: {s['cases']} cases | exact {s['accuracy']:.1%} "
           f"(plans {s['plan_accuracy']:.1%}, refusals {s['refusal_recall']:.1%}, "
           f"false refusals {s['false_refusals']}, errors {s['errors']}) | "
           f"cold {s['cold_s']} s, warm mean {s['warm_mean_s']} s, p95 {s['warm_p95_s']} s, "

@@ -1,4 +1,4 @@
-"""Shared scene for the planner tests."""
+"""A small demo scene (ObjectSpecs) for tests, docs and quick planner checks."""
 from __future__ import annotations
 
 from runtime.spec import NAMED_COLORS, ObjectSpec

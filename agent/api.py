@@ -1,0 +1,40 @@
+"""Planner API used by the CLI (`bridgeact plan/do/run`).
+
+Cheap to import: no torch/transformers until a model backend plans.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+from agent.plan import PlanError, PlanRefusal
+from agent.planners import PLANNERS, PREFIXES, UnknownPlanner, make_planner
+from runtime.spec import ObjectSpec, Step
+
+DEFAULT_PLANNER = "smollm2"
+
+__all__ = ["DEFAULT_PLANNER", "PlanError", "PlanRefusal", "UnknownPlanner", "planner_names",
+           "plan_instruction", "get_planner"]
+
+
+def planner_names() -> list[str]:
+    """Registered names, then the prefix forms (for --help)."""
+    return list(PLANNERS) + [f"{p}:<{'path' if p == 'hf' else 'model'}>" for p in PREFIXES]
+
+
+def get_planner(planner: str = DEFAULT_PLANNER):  # -> agent.planners.base.Planner
+    return make_planner(planner)
+
+
+def plan_instruction(instruction: str, objects: Sequence[ObjectSpec],
+                     planner: str = DEFAULT_PLANNER) -> list[Step]:
+    """Validated, canonical steps (agent.plan.canonicalize) for `instruction`.
+
+    Raises PlanRefusal (a PlanError; `.reason`) when the instruction names an object
+    the scene lacks, is ambiguous, or asks for what no skill does; UnknownPlanner
+    (a KeyError) for an unknown planner name.
+    """
+    if not isinstance(instruction, str) or not instruction.strip():
+        raise PlanRefusal("the instruction is empty.")
+    if not objects:
+        raise PlanRefusal("the scene has no objects.")
+    return make_planner(planner).plan(instruction, list(objects))

@@ -1,0 +1,161 @@
+"""Planner interface, the clause-by-clause driver, and the registry by name.
+
+Every local backend shares `ClausePlanner.plan`: analyse the instruction
+(agent/planners/parse.py), then per clause build the role-valid candidate steps
+and let the backend `choose` one. Output is validated against the skill
+registry and canonicalised (agent/plan.py); a step that fails validation gets
+one repair round (the backend chooses again without it), then a refusal.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+from agent.plan import PlanError, PlanRefusal, canonicalize, validate_step
+from agent.planners import parse as P
+from runtime.spec import ObjectSpec, Step
+from skills.registry import OPS, SKILLS
+
+
+class UnknownPlanner(KeyError):
+    """An unknown `--planner` name; str() is the full message."""
+
+    def __init__(self, name: str, known: Sequence[str]) -> None:
+        self.name = name
+        self.message = (f"unknown planner `{name}`; known: {', '.join(known)}, "
+                        "hf:<path to a local causal LM>, openai:<model>")
+        super().__init__(self.message)
+
+    def __str__(self) -> str:
+        return self.message
+
+
+class Planner:
+    """Instruction + scene objects → canonical, validated steps (or PlanRefusal)."""
+
+    name = "base"
+
+    def plan(self, instruction: str, objects: Sequence[ObjectSpec]) -> list[Step]:
+        raise NotImplementedError
+
+    def warmup(self) -> None:
+        """Load weights etc. so that the next `plan` is warm (optional)."""
+
+
+def hold_after(step: Step, held: str | None) -> str | None:
+    """The gripper's content after `step`, mirroring agent.plan.canonicalize."""
+    spec = SKILLS[step.op]
+    if step.op == "grasp":
+        return step.target
+    need = step.tool if spec.holds == "tool" else step.target if spec.holds == "target" else None
+    held = need if need is not None else held
+    return None if spec.releases else held
+
+
+def _mismatch(c: P.Clause) -> str:
+    op = c.ops[0]
+    spec = SKILLS[op]
+    names = ", ".join(f"`{m.oid}`" for m in c.mentions if m.oid) or "nothing named"
+    need = f"a target of type {', '.join(spec.target_types)}"
+    if spec.needs_tool:
+        need += f" and a held tool of type {', '.join(spec.tool_types)}"
+    return f"no skill can `{c.verb}` {names}: `{op}` needs {need}."
+
+
+@dataclass
+class ClausePlanner(Planner):
+    """Shared driver. `verb_constraints`: a known verb restricts the ops (rules: always)."""
+
+    verb_constraints: bool = True
+    allow_unknown_verbs: bool = True
+    role_constraints: bool = True  # keep only steps whose roles fit the prepositions
+
+    def choose(self, clause: P.Clause, cands: list[Step], objects: Sequence[ObjectSpec],
+               done: list[Step]) -> Step:
+        raise NotImplementedError
+
+    def clause_candidates(self, c: P.Clause, objects: Sequence[ObjectSpec],
+                          held: str | None) -> list[Step]:
+        cands = self._candidates(c, objects, held)
+        if self.role_constraints and len(cands) > 1:
+            best = max(P.role_score(s, c) for s in cands)
+            cands = [s for s in cands if P.role_score(s, c) == best]
+        return cands
+
+    def _candidates(self, c: P.Clause, objects: Sequence[ObjectSpec],
+                    held: str | None) -> list[Step]:
+        if c.unsupported:
+            raise PlanRefusal(f"no skill does `{c.unsupported}`; the robot can: {', '.join(OPS)}.")
+        if c.ops:
+            for op in c.ops:
+                cands = P.candidates(c, objects, held, [op])
+                if cands:
+                    break
+            else:
+                raise PlanRefusal(_mismatch(c))
+            if not self.verb_constraints:
+                cands = P.candidates(c, objects, held, OPS)
+            return cands
+        if not self.allow_unknown_verbs:
+            raise PlanRefusal(f"no operation found in `{c.text}`; the robot can: {', '.join(OPS)}.")
+        cands = P.candidates(c, objects, held, OPS)
+        if not cands:
+            raise PlanRefusal(f"cannot tell what to do in `{c.text}`; the robot can: {', '.join(OPS)}.")
+        return cands
+
+    def plan(self, instruction: str, objects: Sequence[ObjectSpec]) -> list[Step]:
+        clauses = P.analyse(instruction, objects)
+        done: list[Step] = []
+        held: str | None = None
+        for c in clauses:
+            if c.unsupported:
+                raise PlanRefusal(f"no skill does `{c.unsupported}`; the robot can: {', '.join(OPS)}.")
+            P.resolve_pronouns(c, held, done[-1] if done else None)
+            cands = self.clause_candidates(c, objects, held)
+            step, error = None, None
+            for _ in range(2):  # one repair round
+                if not cands:
+                    break
+                pick = self.choose(c, cands, objects, done)
+                try:
+                    step = validate_step(P.attach_params(pick, c).to_dict(), len(done), objects)
+                    break
+                except PlanError as e:
+                    error = e
+                    cands = [s for s in cands if s is not pick]
+            if step is None:
+                if error is None:
+                    raise PlanRefusal(f"no valid step for `{c.text}`.")
+                what = error.key.split(".", 1)[-1] if "." in error.key else error.key
+                raise PlanRefusal(f"`{what}` {error.problem} (in `{c.text}`)")
+            done.append(step)
+            held = hold_after(step, held)
+        return canonicalize(done, objects)
+
+
+PlannerFactory = Callable[[str], Planner]  # argument: the text after "name:" ("" if none)
+PLANNERS: dict[str, tuple[PlannerFactory, str]] = {}
+PREFIXES: dict[str, tuple[PlannerFactory, str]] = {}
+_INSTANCES: dict[str, Planner] = {}
+
+
+def register_planner(name: str, factory: PlannerFactory, help: str = "", prefix: bool = False) -> None:
+    table = PREFIXES if prefix else PLANNERS
+    if name in table:
+        raise ValueError(f"planner `{name}` is registered twice")
+    table[name] = (factory, help)
+
+
+def make_planner(name: str) -> Planner:
+    """Planner by registry name; instances are cached so later calls are warm."""
+    if name in _INSTANCES:
+        return _INSTANCES[name]
+    head, sep, arg = name.partition(":")
+    if name in PLANNERS:
+        planner = PLANNERS[name][0]("")
+    elif sep and head in PREFIXES and arg:
+        planner = PREFIXES[head][0](arg)
+    else:
+        raise UnknownPlanner(name, list(PLANNERS))
+    _INSTANCES[name] = planner
+    return planner

@@ -1,0 +1,174 @@
+"""`rgbd` grounder: regions from one RGB-D frame and a text prompt — no simulator labels.
+
+Pipeline (classical, weight-free, so it runs offline on any RGB-D camera):
+1. back-project the frame to world points; drop the robot's own pixels (the
+   self-filter mask the robot computes from its URDF at its measured joints);
+2. fit the support plane with RANSAC (open3d) and keep points ≥ 4 mm above it;
+3. cluster those points in 3D (open3d DBSCAN);
+4. score clusters against the prompt: each point gets a colour class that
+   shading does not change (CIELAB hue for chromatic points; light or dark
+   for achromatic ones), a cluster's score is the prompt colour's share times
+   a size prior for the prompt's object type; where a cluster holds several
+   touching objects (another colour class ≥ 15 %), the region grows from the
+   prompt-coloured points through everything but the other objects' colours.
+Part prompts ("handle") are not resolved at part level: the region is the
+whole object and `recovered=True` (the paper's part → object fallback).
+"""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from grounding.base import Grounder, GroundingError, Observation, Region, register_grounder
+from runtime.spec import NAMED_COLORS, TYPE_SIZES
+
+
+def _lab(rgb_u8: np.ndarray) -> np.ndarray:
+    """(..., 3) uint8 RGB → (..., 3) float Lab (OpenCV 8-bit scale, a/b centred on 0)."""
+    flat = rgb_u8.reshape(-1, 1, 3).astype(np.uint8)
+    lab = cv2.cvtColor(flat, cv2.COLOR_RGB2LAB).reshape(rgb_u8.shape).astype(np.float32)
+    lab[..., 1:] -= 128.0
+    return lab
+
+
+ACHROMATIC_CHROMA = 14.0  # below this chroma a colour is white/gray/black: shading changes lightness only
+DARK_L = 70.0
+
+
+def colour_class(lab: np.ndarray, hues: np.ndarray) -> np.ndarray:
+    """(N, 3) Lab → (N,) class: 0 light achromatic (white/gray), 1 black, 2+k nearest chromatic hue k."""
+    chroma = np.hypot(lab[:, 1], lab[:, 2])
+    hue = np.arctan2(lab[:, 2], lab[:, 1])
+    dh = np.abs((hue[:, None] - hues[None, :] + np.pi) % (2 * np.pi) - np.pi)
+    cls = 2 + np.argmin(dh, axis=1)
+    cls[chroma < ACHROMATIC_CHROMA] = np.where(lab[chroma < ACHROMATIC_CHROMA, 0] > DARK_L, 0, 1)
+    return cls
+
+
+_PAL = {n: _lab((np.array(c) * 255).astype(np.uint8)[None])[0] for n, c in NAMED_COLORS.items()}
+CHROMATIC = [n for n, v in _PAL.items() if np.hypot(v[1], v[2]) >= ACHROMATIC_CHROMA]
+CHROMATIC_HUES = np.array([np.arctan2(_PAL[n][2], _PAL[n][1]) for n in CHROMATIC])
+
+
+def class_of_name(name: str) -> int:
+    if name in CHROMATIC:
+        return 2 + CHROMATIC.index(name)
+    return 1 if name == "black" else 0
+
+
+def _prior(type_: str | None) -> tuple[float, float] | None:
+    """(height, horizontal half-extent) of a type's default size, metres."""
+    if type_ is None:
+        return None
+    s = TYPE_SIZES[type_]
+    h = s.get("height", s.get("z", 2 * s.get("radius", 0.04)))
+    r = s.get("radius", 0.5 * max(s.get("x", 0.05), s.get("y", 0.05), s.get("length", 0.0)))
+    return float(h), float(r)
+
+
+def parse_prompt(text: str) -> tuple[str | None, str | None]:
+    words = text.lower().replace("_", " ").split()
+    color = next((w for w in words if w in NAMED_COLORS), None)
+    type_ = next((w for w in words if w in TYPE_SIZES), None)
+    return ("gray" if color == "grey" else color), type_
+
+
+@register_grounder("rgbd")
+class RGBDGrounder(Grounder):
+    name = "rgbd"
+
+    def __init__(self, min_points: int = 15, eps_m: float = 0.012, above_m: float = 0.004) -> None:
+        if not 0 < eps_m < 0.1:
+            raise ValueError(f"`eps_m` must be in (0, 0.1), got {eps_m}")
+        self.min_points, self.eps, self.above = min_points, eps_m, above_m
+
+    def ground(self, obs: Observation, object_id: str, text: str, part: str | None = None) -> Region:
+        import open3d as o3d
+
+        H, W = obs.depth.shape
+        valid = np.isfinite(obs.depth) & (obs.depth > 0)
+        if obs.self_mask is not None:
+            valid &= ~obs.self_mask
+        pts, rgb = obs.points(valid)  # (N, 3) world, (N, 3) in [0, 1]
+        pix = np.flatnonzero(valid.ravel())  # pixel index of each point
+        if len(pts) < 100:
+            raise GroundingError("the depth image is (nearly) empty")
+        pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts.astype(np.float64)))
+        sub = pc.random_down_sample(min(1.0, 6000 / len(pts)))
+        plane, inliers = sub.segment_plane(distance_threshold=0.004, ransac_n=3, num_iterations=150)
+        n, d0 = np.asarray(plane[:3]), float(plane[3])
+        if n[2] < 0:
+            n, d0 = -n, -d0
+        height = pts @ n + d0  # (N,) signed distance above the support plane
+        keep = height > self.above
+        pts, rgb, pix, height = pts[keep], rgb[keep], pix[keep], height[keep]
+        if len(pts) < self.min_points:
+            raise GroundingError(f"nothing stands on the table where `{text}` should be")
+        labels = np.asarray(o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts.astype(np.float64)))
+                            .cluster_dbscan(eps=self.eps, min_points=8))
+        color, type_ = parse_prompt(text)
+        cls = colour_class(_lab((rgb * 255).astype(np.uint8)), CHROMATIC_HUES)  # (N,)
+        want = class_of_name(color) if color else None
+        prior = _prior(type_)
+        best, best_score, best_sel = None, 0.0, None
+        for c in range(labels.max() + 1):
+            sel = labels == c
+            if sel.sum() < self.min_points:
+                continue
+            frac = 1.0
+            if want is not None:
+                match = sel & (cls == want)
+                if match.sum() < self.min_points:
+                    continue
+                share = np.bincount(cls[sel], minlength=2 + len(CHROMATIC)) / sel.sum()
+                # dark achromatic points are shadowed surfaces of any object, not another object
+                others = [k for k in np.flatnonzero(share >= 0.15) if k != want and (k != 1 or want == 1)]
+                frac = float(share[want]) / max(float(share[want]) + sum(share[k] for k in others), 1e-6)
+                if others:  # several touching objects: drop the other objects' colours
+                    sel = self._grow(pts, match, sel & ~np.isin(cls, others))
+            score = frac * np.log1p(sel.sum())
+            if prior is not None:
+                h = float(height[sel].max())
+                r = 0.5 * float(np.max(np.ptp(pts[sel][:, :2], axis=0)))
+                score *= np.exp(-abs(np.log(max(h, 1e-3) / prior[0]))) * np.exp(-abs(np.log(max(r, 1e-3) / prior[1])))
+            if score > best_score:
+                best, best_score, best_sel = c, score, sel
+        if best is None:
+            raise GroundingError(f"`{text}` is not visible in the camera frame")
+        if want is not None:  # one object seen as several clusters (rim vs. wall): merge same-colour neighbours
+            best_sel = self._merge(pts, labels, cls, want, best, best_sel)
+        mask = np.zeros(H * W, bool)
+        mask[pix[best_sel]] = True
+        return Region(object_id, None, pts[best_sel], rgb[best_sel], mask.reshape(H, W),
+                      score=float(best_score), recovered=part is not None,
+                      info={"prompt_color": color, "prompt_type": type_, "cluster": int(best)})
+
+    def _merge(self, pts: np.ndarray, labels: np.ndarray, cls: np.ndarray, want: int, best: int,
+               sel: np.ndarray, gap_m: float = 0.02) -> np.ndarray:
+        from scipy.spatial import cKDTree
+
+        tree = cKDTree(pts[sel])
+        for c in range(labels.max() + 1):
+            other = labels == c
+            if c == best or other.sum() < self.min_points or np.mean(cls[other] == want) < 0.5:
+                continue
+            d, _ = tree.query(pts[other], k=1, distance_upper_bound=gap_m)
+            if np.isfinite(d).any():
+                sel = sel | (other & (cls == want))
+        return sel
+
+    def _grow(self, pts: np.ndarray, seed: np.ndarray, within: np.ndarray, rounds: int = 3) -> np.ndarray:
+        """Region growing from `seed` through `within` points, `rounds` dilations of eps/2."""
+        from scipy.spatial import cKDTree
+
+        sel = seed & within
+        tree = cKDTree(pts)
+        for _ in range(rounds):
+            nb = tree.query_ball_point(pts[sel], r=self.eps / 2)
+            grown = np.zeros(len(pts), bool)
+            grown[np.unique(np.concatenate([np.asarray(x, int) for x in nb]))] = True
+            grown &= within
+            if grown.sum() == sel.sum():
+                break
+            sel = grown | sel
+        return sel

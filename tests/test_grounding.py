@@ -1,0 +1,70 @@
+"""The `rgbd` grounder (camera only) against the `oracle` (simulator labels)."""
+import numpy as np
+import pytest
+
+from grounding.base import GROUNDERS, GroundingError, make_grounder
+from grounding.rgbd import parse_prompt
+from runtime.cli import GROUNDERS as CLI_GROUNDERS
+from runtime.scenario import apply_randomization, load_scenario
+from runtime.world import World
+
+
+def _iou(a, b):
+    return (a & b).sum() / max((a | b).sum(), 1)
+
+
+@pytest.fixture(scope="module")
+def scene(root_dir=None):
+    from tests.conftest import ROOT
+
+    scn = apply_randomization(load_scenario(ROOT / "scenarios/place_cup_on_plate.yaml"), 3)
+    w = World(scn, renderer="tiny")
+    yield w
+    w.close()
+
+
+def test_registry_matches_cli():
+    make_grounder("oracle")
+    assert set(GROUNDERS) == set(CLI_GROUNDERS)
+
+
+def test_prompt_parsing():
+    assert parse_prompt("red cup") == ("red", "cup")
+    assert parse_prompt("the grey block") == ("gray", "block")
+    assert parse_prompt("plate") == (None, "plate")
+
+
+@pytest.mark.parametrize("oid,text", [("cup", "red cup"), ("plate", "white plate")])
+def test_rgbd_region_matches_oracle(scene, oid, text):
+    obs = scene.observe()
+    r = make_grounder("rgbd").ground(obs, oid, text)
+    o = make_grounder("oracle").ground(obs, oid, text)
+    assert _iou(r.mask, o.mask) > 0.9
+    assert np.linalg.norm(r.centroid - o.centroid) < 0.01
+
+
+def test_rgbd_never_reads_labels(scene):
+    obs = scene.observe()
+    obs.seg, obs.labels = None, None  # what a real camera gives
+    assert len(make_grounder("rgbd").ground(obs, "cup", "red cup").points) > 100
+    with pytest.raises(GroundingError):
+        make_grounder("oracle").ground(obs, "cup", "red cup")
+
+
+def test_touching_objects_are_split(scene):
+    from runtime._pb import p
+
+    cup, plate = scene.objects["cup"], scene.objects["plate"]
+    pos, _ = p.getBasePositionAndOrientation(plate.body, physicsClientId=scene.cid)
+    p.resetBasePositionAndOrientation(cup.body, [pos[0], pos[1], 0.016], [0, 0, 0, 1], physicsClientId=scene.cid)
+    scene.settle(0.3)
+    obs = scene.observe()
+    for oid, text in (("cup", "red cup"), ("plate", "white plate")):
+        r = make_grounder("rgbd").ground(obs, oid, text)
+        o = make_grounder("oracle").ground(obs, oid, text)
+        assert _iou(r.mask, o.mask) > 0.85, oid
+
+
+def test_missing_object_is_a_clear_error(scene):
+    with pytest.raises(GroundingError, match="not visible"):
+        make_grounder("rgbd").ground(scene.observe(), "x", "green block")

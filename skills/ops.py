@@ -127,3 +127,143 @@ def build_tree(ctx: SkillContext, steps: list[Step]) -> py_trees.composites.Sequ
 def build_affordance_tree(ctx: SkillContext, steps: list[Step], world: object = None) -> py_trees.composites.Sequence:
     """Policy `affordance`: the world handle is ignored — only ctx.robot (a real robot's view) is used."""
     return build_tree(ctx, steps)
+
+
+# --- the other affordance ops: one generic subtree, op-specific post-conditions -----------
+
+class _Record(py_trees.behaviour.Behaviour):
+    """Record the start state the post-condition compares against (own TCP, grounded centroids)."""
+
+    def __init__(self, ctx: SkillContext, i: int, step: Step, state: dict) -> None:
+        super().__init__("Record start state")
+        self.ctx, self.i, self.step, self.state = ctx, i, step, state
+
+    def update(self) -> py_trees.common.Status:
+        bb = py_trees.blackboard.Blackboard
+        tgt = bb.get(f"/step{self.i}/target_region")
+        self.state.update(T_ee0=self.ctx.robot.tcp(), target0=tgt.centroid.copy(),
+                          target_top=float(np.percentile(tgt.points[:, 2], 95)),
+                          target_bottom=float(np.percentile(tgt.points[:, 2], 3)))
+        if self.step.op in ("push", "press"):
+            self.ctx.robot.set_gripper(0.0)  # a closed hand is the pusher / the pressing pad
+        return py_trees.common.Status.SUCCESS
+
+
+def _toward_robot(c: np.ndarray) -> np.ndarray:
+    v = np.array([-c[0], -c[1], 0.0])
+    return v / max(np.linalg.norm(v), 1e-6)
+
+
+def _post_condition(op: str, ctx: SkillContext, step: Step, state: dict) -> Callable[[], str | None]:
+    """The op's post-condition from the robot's own state and fresh observations."""
+    p = step.params
+
+    def moved_hand(sign: float, dist: float) -> str | None:
+        d = (ctx.robot.tcp()[:3, 3] - state["T_ee0"][:3, 3]) @ (sign * _toward_robot(state["target0"]))
+        if ctx.robot.gripper_width() < 0.003:
+            return f"lost the {step.target} handle"
+        return None if d >= 0.8 * dist else f"hand moved {d * 100:.1f} cm, need {80 * dist:.1f} cm"
+
+    def check() -> str | None:
+        if op in ("open", "pull"):
+            return moved_hand(+1.0, float(p.get("distance_m", 0.15)))
+        if op == "close":
+            return moved_hand(-1.0, float(p.get("distance_m", 0.15)))
+        if op == "push":
+            dist = float(p.get("distance_m", 0.1))
+            try:
+                c = _observe_region(ctx, step.target).centroid
+            except GroundingError as e:
+                return str(e)
+            from flow.keypoint import DIRECTIONS
+
+            name = p.get("direction", "away_from_robot")
+            u = DIRECTIONS.get(name)
+            if u is None:
+                u = _toward_robot(state["target0"]) * (1.0 if name == "toward_robot" else -1.0)
+            d = float((c - state["target0"]) @ u)
+            return None if d >= 0.7 * dist else f"{step.target} moved {d * 100:.1f} cm, need {70 * dist:.1f} cm"
+        if op == "press":
+            z = float(ctx.robot.tcp()[2, 3])
+            need = state["target_top"] - 0.008
+            return None if z <= need else f"pad at {z:.3f} m, need ≤ {need:.3f} m"
+        if op == "pour":
+            tilt = float(np.degrees(np.arccos(np.clip(-ctx.robot.tcp()[2, 2], -1, 1))))
+            need = float(p.get("angle_deg", 110.0)) - 20.0
+            return None if tilt >= need else f"tilted {tilt:.0f}°, need ≥ {need:.0f}°"
+        if op == "cut":
+            z = float(ctx.robot.tcp()[2, 3])
+            need = state["target_bottom"] + 0.012
+            return None if z <= need else f"blade at {z:.3f} m, need ≤ {need:.3f} m"
+        if op == "hang_on":
+            return None  # judged after release by the Check below
+        raise ValueError(f"no post-condition for `{op}`")
+
+    return check
+
+
+def _hung_check(ctx: SkillContext, step: Step) -> Callable[[], str | None]:
+    def check() -> str | None:
+        try:
+            pts = _observe_region(ctx, step.tool).points
+        except GroundingError as e:
+            return str(e)
+        bottom = float(np.percentile(pts[:, 2], 3))
+        return None if bottom > 0.05 else f"{step.tool} fell (bottom at {bottom:.3f} m)"
+    return check
+
+
+class _Retreat(py_trees.behaviour.Behaviour):
+    """Move the TCP up (and back upright after a pour) without opening the gripper."""
+
+    def __init__(self, ctx: SkillContext, dz: float, upright: bool) -> None:
+        super().__init__("Retreat")
+        self.ctx, self.dz, self.upright = ctx, dz, upright
+
+    def initialise(self) -> None:
+        from skills.grasp import R_HOME
+
+        T = self.ctx.robot.tcp()
+        T[2, 3] += self.dz
+        if self.upright:
+            yaw = np.arctan2(T[1, 0], T[0, 0])
+            c, s = np.cos(yaw), np.sin(yaw)
+            T[:3, :3] = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]]) @ R_HOME
+        self.error = None
+        try:
+            self.ctx.robot.move_to(T, speed=0.5)
+        except Exception as e:  # noqa: BLE001
+            self.error = str(e)
+
+    def update(self) -> py_trees.common.Status:
+        if self.error:
+            self.feedback_message = self.error
+            return py_trees.common.Status.FAILURE
+        return py_trees.common.Status.SUCCESS if self.ctx.robot.motion_done() else py_trees.common.Status.RUNNING
+
+
+def _generic_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Behaviour:
+    from skills.registry import SKILLS
+
+    spec = SKILLS[step.op]
+    state: dict = {}
+    grounds = []
+    if step.tool is not None:
+        grounds.append(Ground(ctx, i, "tool", step.tool))
+    g_target = Ground(ctx, i, "target", step.target, step.region if spec.holds != "target" else None)
+    grounds.append(g_target)
+    predict = PredictFlow(ctx, i, step.op, step.params, _instruction(step, ctx))
+    regrounds = [g for g in grounds if g is not g_target] if step.op in ("pour", "cut", "hang_on", "press") else grounds
+    children = [*grounds, _Record(ctx, i, step, state), predict, VerifyFlow(ctx, i, step.op, predict),
+                ExecuteFlow(ctx, i, step.op, predict, regrounds, _post_condition(step.op, ctx, step, state))]
+    if spec.releases or step.op == "press":
+        children.append(Release(ctx, i))
+    elif step.op in ("pour", "cut"):
+        children.append(_Retreat(ctx, 0.08, upright=step.op == "pour"))
+    if step.op == "hang_on":
+        children.append(Check(ctx, i, f"{step.tool} hangs on {step.target}", _hung_check(ctx, step)))
+    return _seq(f"{i}: {step.op} {step.target}" + (f" with {step.tool}" if step.tool else ""), children)
+
+
+for _op in ("open", "close", "pull", "push", "press", "pour", "hang_on", "cut"):
+    register_factory(_op)(_generic_tree)

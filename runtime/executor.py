@@ -74,7 +74,10 @@ def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, A
     py_trees.blackboard.Blackboard.clear()
     world = World(world_scn, seed=opts.seed, renderer=opts.renderer)
     tracer = Tracer(opts.rerun, run_name=scn.name, camera_every_ticks=opts.camera_every_ticks)
-    robot = RobotInterface(world)
+    from runtime.faults import FaultInjector
+
+    injector = FaultInjector(scn.faults, opts.seed) if scn.faults else None
+    robot = RobotInterface(world, injector)
     ctx = SkillContext(robot=robot, grounder=make_grounder(opts.grounder), flow=make_flow(opts.flow),
                        objects={o.id: o for o in world_scn.objects}, seed=opts.seed, tracer=tracer)
     result: dict[str, Any] = {"scenario": scn.name, "seed": opts.seed, "success": False, "failure": None,
@@ -115,6 +118,8 @@ def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, A
                     if tick == 0:
                         tracer.log_points("/world/scene_cloud", obs.scene_cloud(4096)[:, :3],
                                           obs.scene_cloud(4096)[:, 3:])
+            if injector is not None:
+                injector.on_tick(world, tick)
             if opts.on_tick is not None:
                 opts.on_tick(world, tick)
             if root.status != Status.RUNNING:
@@ -153,6 +158,8 @@ def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, A
         result["sim_time_s"] = round(world.sim_time, 3)
         result["wall_time_s"] = round(time.perf_counter() - wall0, 3)
         result["events"] = ctx.events
+        if injector is not None:
+            result["faults"] = injector.log
         if result["failure"] is not None:
             tracer.log_event("/events/failure", str(result["failure"]), "ERROR")
         tracer.close()

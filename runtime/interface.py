@@ -17,8 +17,9 @@ __all__ = ["RobotInterface", "Unreachable"]
 
 
 class RobotInterface:
-    def __init__(self, world: World) -> None:
+    def __init__(self, world: World, faults=None) -> None:
         self._w = world
+        self.faults = faults  # runtime.faults.FaultInjector or None: corrupts frames like a real camera might
         self.last_obs: Observation | None = None
 
     # --- sensing -----------------------------------------------------------
@@ -27,7 +28,8 @@ class RobotInterface:
         return self._w.sim_time
 
     def observe(self) -> Observation:
-        self.last_obs = self._w.observe()
+        obs = self._w.observe()
+        self.last_obs = self.faults.filter(obs) if self.faults is not None else obs
         return self.last_obs
 
     def tcp(self) -> np.ndarray:

@@ -29,7 +29,8 @@ from runtime.spec import (
 from skills.registry import ARTICULATED, CONTAINERS
 
 MAX_BYTES = 256 * 1024
-TOP_KEYS = ("version", "name", "description", "seed", "scene", "instruction", "steps", "success", "limits")
+TOP_KEYS = ("version", "name", "description", "seed", "scene", "instruction", "steps", "success", "limits",
+            "faults")
 SCENE_KEYS = ("camera", "objects", "randomize")
 CAMERA_KEYS = ("position", "look_at", "width", "height", "fov_deg", "depth_noise_m", "near", "far")
 OBJECT_KEYS = ("id", "type", "color", "position", "yaw_deg", "size", "contents", "joint", "shape", "mass", "friction")
@@ -228,9 +229,12 @@ class _Parser:
         limits = self.mapping(data.get("limits", {}), "limits", "limits: {time_s: 60}")
         self.keys(limits, "limits", LIMITS_KEYS, "limits")
         time_s = self.number(limits.get("time_s", 60.0), "limits.time_s", 0, 3600, lo_open=True)
+        from runtime.faults import parse_faults
+
+        faults = parse_faults(self, data["faults"], [o.id for o in objects]) if "faults" in data else []
         return Scenario(name=name, objects=objects, version=SCENARIO_VERSION, description=description.strip(),
                         seed=seed, camera=camera, randomize=randomize, instruction=instruction, steps=steps,
-                        success=success, time_s=time_s, path=self.file)
+                        success=success, time_s=time_s, faults=faults, path=self.file)
 
     def camera(self, raw: Any) -> CameraSpec:
         key, c = "scene.camera", CameraSpec()

@@ -165,7 +165,7 @@ class Scenario:
     steps: list[Step] | None = None
     success: list[PredicateSpec] = field(default_factory=list)
     time_s: float = 60.0
-    faults: list[dict[str, Any]] = field(default_factory=list)
+    faults: list[Any] = field(default_factory=list)  # runtime.faults.Fault
     path: str = "<memory>"
 
     def object(self, oid: str) -> ObjectSpec:

@@ -258,6 +258,7 @@ class ExecuteFlow(StepBehaviour):
         self.op, self.predictor, self.grounders, self.done = op, predictor, ground, done
         self.max_replans, self.waypoint_timeout_s = max_replans, waypoint_timeout_s
         self.t_waypoint = 0.0
+        self.holding = SKILLS[op].holds is not None
 
     def _load(self) -> None:
         flow, rows, T0 = self.get("flow"), self.get("flow_rows"), self.get("T_ee0")
@@ -277,6 +278,8 @@ class ExecuteFlow(StepBehaviour):
     def update(self) -> Status:
         r = self.ctx.robot
         try:
+            if self.holding and r.gripper_width() < 0.003:  # fingers closed on nothing
+                return self.fail("grasp lost")
             if self.i < 0:
                 self._next()
                 return Status.RUNNING
@@ -310,6 +313,23 @@ class ExecuteFlow(StepBehaviour):
     def terminate(self, new_status: Status) -> None:
         if new_status == Status.INVALID:
             self.ctx.robot.hold()
+
+
+class GraspLost(StepBehaviour):
+    """Recovery gate: SUCCESS (go and regrasp) only when the step failed because the hand is empty."""
+
+    def __init__(self, ctx: SkillContext, step: int, object_id: str) -> None:
+        super().__init__("Grasp lost?", ctx, step, writes=("/held",))
+        self.object_id = object_id
+
+    def update(self) -> Status:
+        if self.ctx.robot.gripper_width() >= 0.003:
+            self.feedback_message = "the hand still holds something: no regrasp"
+            return Status.FAILURE
+        self.put("/held", None)
+        self.ctx.recover(self.step, f"grasp on `{self.object_id}` lost; regrasp once and retry the step")
+        self.ctx.robot.set_gripper(0.08)
+        return Status.SUCCESS
 
 
 class Release(StepBehaviour):

@@ -13,8 +13,8 @@ import py_trees
 
 from grounding.base import GroundingError
 from runtime.spec import Step
-from skills.behaviours import (Check, ExecuteFlow, ExecuteGrasp, Ground, PlanGrasp, PredictFlow, Release,
-                               VerifyFlow)
+from skills.behaviours import (Check, ExecuteFlow, ExecuteGrasp, GraspLost, Ground, PlanGrasp, PredictFlow,
+                               Release, VerifyFlow)
 from skills.context import SkillContext
 from skills.registry import FACTORIES, register_factory
 
@@ -113,14 +113,30 @@ def place_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Beha
     ])
 
 
+def with_regrasp(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Behaviour:
+    """Selector[op, Sequence[grasp lost?, regrasp, op again]]: one regrasp when the hand comes up empty."""
+    from skills.registry import SKILLS
+
+    spec = SKILLS[step.op]
+    held = step.tool if spec.holds == "tool" else step.target if spec.holds == "target" else None
+    first = FACTORIES[step.op](ctx, i, step)
+    if held is None or step.op == "grasp":
+        return first
+    region = "handle" if spec.holds == "target" and spec.region and ctx.objects[held].type in (
+        "oven", "cabinet", "drawer", "knife") else None
+    regrasp = grasp_tree(ctx, i, Step("grasp", held, None, region))
+    retry = _seq("regrasp and retry", [GraspLost(ctx, i, held), regrasp, FACTORIES[step.op](ctx, i, step)])
+    return py_trees.composites.Selector(name=first.name, memory=True, children=[first, retry])
+
+
 def build_tree(ctx: SkillContext, steps: list[Step]) -> py_trees.composites.Sequence:
-    """compose(plan) → Sequence of one subtree per operation."""
+    """compose(plan) → Sequence of one subtree per operation (with its regrasp recovery)."""
     children = []
     for i, s in enumerate(steps):
         if s.op not in FACTORIES:
             raise NotImplementedError(f"op `{s.op}` has no behaviour in this version "
                                       f"(available: {', '.join(FACTORIES)})")
-        children.append(FACTORIES[s.op](ctx, i, s))
+        children.append(with_regrasp(ctx, i, s))
     return _seq("plan", children)
 
 

@@ -1,0 +1,149 @@
+"""Recovery branches (scripted statuses, py-trees style), fault parsing, and a fault run."""
+import numpy as np
+import py_trees
+import pytest
+from py_trees.common import Status
+
+from runtime.scenario import ScenarioError, load_scenario, load_scenario_text
+from runtime.spec import ObjectSpec, Step
+from skills.behaviours import GraspLost, VerifyFlow, flow_sanity
+from skills.context import SkillContext
+from skills.ops import build_tree
+
+
+class FakeRobot:
+    sim_time = 0.0
+
+    def __init__(self, width=0.0):
+        self.width, self.commands = width, []
+
+    def gripper_width(self):
+        return self.width
+
+    def set_gripper(self, w):
+        self.commands.append(w)
+
+
+def _ctx(robot=None):
+    objs = {"cup": ObjectSpec("cup", "cup", (0.5, 0, 0), (1, 0, 0), "red"),
+            "plate": ObjectSpec("plate", "plate", (0.5, 0.2, 0), (1, 1, 1), "white")}
+    return SkillContext(robot=robot or FakeRobot(), grounder=None, flow=None, objects=objs)
+
+
+@pytest.fixture(autouse=True)
+def clean_blackboard():
+    py_trees.blackboard.Blackboard.clear()
+
+
+def test_grasp_lost_gate():
+    ctx = _ctx(FakeRobot(width=0.0))
+    gate = GraspLost(ctx, 1, "cup")
+    gate.tick_once()
+    assert gate.status == Status.SUCCESS and ctx.recoveries[1] and ctx.robot.commands == [0.08]
+    ctx2 = _ctx(FakeRobot(width=0.05))
+    gate2 = GraspLost(ctx2, 1, "cup")
+    gate2.tick_once()
+    assert gate2.status == Status.FAILURE and 1 not in ctx2.recoveries
+
+
+def test_held_ops_get_a_regrasp_branch_and_others_do_not():
+    ctx = _ctx()
+    root = build_tree(ctx, [Step("grasp", "cup"), Step("pickup", "cup"), Step("place", "plate", "cup")])
+    grasp, pickup, place = root.children
+    assert isinstance(grasp, py_trees.composites.Sequence)
+    for node in (pickup, place):
+        assert isinstance(node, py_trees.composites.Selector)
+        first, retry = node.children
+        assert [c.name for c in retry.children][:2] == ["Grasp lost?", "0: grasp cup".replace("0", "1" if node is pickup else "2")]
+        assert [c.name for c in retry.children][2] == first.name
+
+
+def test_selector_runs_the_retry_only_after_the_first_branch_fails():
+    first = py_trees.behaviours.StatusQueue("op", queue=[Status.RUNNING, Status.FAILURE], eventually=Status.FAILURE)
+    gate = py_trees.behaviours.StatusQueue("grasp lost?", queue=[Status.SUCCESS], eventually=Status.SUCCESS)
+    again = py_trees.behaviours.StatusQueue("op again", queue=[Status.RUNNING, Status.SUCCESS], eventually=Status.SUCCESS)
+    root = py_trees.composites.Selector("step", memory=True, children=[
+        first, py_trees.composites.Sequence("retry", memory=True, children=[gate, again])])
+    statuses = []
+    for _ in range(4):
+        root.tick_once()
+        statuses.append(root.status)
+    assert statuses[:3] == [Status.RUNNING, Status.RUNNING, Status.SUCCESS]
+
+
+class FakePredictor:
+    def __init__(self, ctx, flows):
+        self.ctx, self.flows, self.calls = ctx, flows, 0
+
+    def predict(self, seed_offset=0):
+        self.calls += 1
+        py_trees.blackboard.Blackboard.set("/step0/flow", self.flows[min(self.calls, len(self.flows) - 1)])
+        return Status.SUCCESS
+
+
+def _flows():
+    base = np.zeros((8, 4, 3)) + [0.5, 0.0, 0.05]
+    good = base.copy()
+    good[:, :, 2] += np.linspace(0, 0.15, 4)
+    bad = base.copy()
+    bad[:, :, 2] -= np.linspace(0, 0.3, 4)  # into the table
+    return good, bad
+
+
+@pytest.mark.parametrize("second_ok,expected", [(True, Status.SUCCESS), (False, Status.FAILURE)])
+def test_verify_flow_resamples_once(second_ok, expected):
+    good, bad = _flows()
+    ctx = _ctx()
+    bb = py_trees.blackboard.Client(name="t")
+    for k in ("/step0/flow", "/step0/flow_rows"):
+        bb.register_key(key=k, access=py_trees.common.Access.WRITE)
+    bb.set("/step0/flow", bad)
+    bb.set("/step0/flow_rows", np.ones(8, bool))
+    pred = FakePredictor(ctx, [bad, good if second_ok else bad])
+    v = VerifyFlow(ctx, 0, "pickup", pred)
+    v.tick_once()
+    assert v.status == expected and pred.calls == 1
+    assert ctx.recoveries[0] == ["flow rejected (flow moves the manipulated points into the table); resampled"]
+
+
+def test_flow_sanity_reasons():
+    good, bad = _flows()
+    rows = np.ones(8, bool)
+    assert flow_sanity(good, rows, "pickup") is None
+    assert "into the table" in flow_sanity(bad, rows, "pickup")
+    flat = np.repeat(good[:, :1], 4, axis=1)
+    assert "does not go up" in flow_sanity(flat, rows, "pickup")
+    assert "non-finite" in flow_sanity(good * np.nan, rows, "pickup")
+
+
+BASE = ("version: 1\nname: f\nscene:\n  objects:\n    - {id: cup, type: cup, position: [0.5, 0, 0]}\n"
+        "steps:\n  - {op: grasp, target: cup}\n")
+
+
+@pytest.mark.parametrize("faults,key", [
+    ("[{type: explode, at_s: 1}]", "faults[0].type"),
+    ("[{type: drop}]", "faults[0].at_s"),
+    ("[{type: occlude, what: mug}]", "faults[0].what"),
+    ("[{type: perturb, what: cup, at_s: 1, offset: [1, 0, 0]}]", "faults[0].offset"),
+    ("[{type: drop, at_s: 1, when: 2}]", "faults[0].when"),
+    ("{type: drop}", "faults"),
+])
+def test_bad_faults_name_the_key(faults, key):
+    with pytest.raises(ScenarioError) as e:
+        load_scenario_text(BASE + f"faults: {faults}\n", "f.yaml")
+    assert e.value.key == key
+
+
+def test_faults_parse():
+    s = load_scenario_text(BASE + "faults: [{type: depth_dropout, fraction: 0.3, from_s: 0, to_s: 2}]\n", "f.yaml")
+    assert s.faults[0].type == "depth_dropout" and s.faults[0].args["fraction"] == 0.3
+
+
+def test_dropped_cup_is_regrasped(root):
+    from runtime.executor import RunOptions, run_steps
+
+    scn = load_scenario(root / "scenarios/faults/pickup_cup_drop.yaml")
+    r = run_steps(scn, scn.steps, RunOptions(seed=0, renderer="tiny"))
+    assert r["faults"] and r["faults"][0]["type"] == "drop"
+    assert r["steps"][1]["recoveries"] == 1 and "regrasp" in r["steps"][1]["recovery_log"][0]
+    assert r["success"], r["failure"]

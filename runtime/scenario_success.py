@@ -1,0 +1,110 @@
+"""Scenario loader, part 2: the `success:` predicates and the shared message helpers.
+
+A mixin of `runtime.scenario._Parser` (it uses the parser's `fail`, `mapping`, `keys`,
+`object_id` and `number`), kept apart so each file stays readable.
+"""
+from __future__ import annotations
+
+import difflib
+from typing import Any, Sequence
+
+from runtime.spec import DIRECTION_WORDS, PREDICATES, ObjectSpec, PredicateSpec
+from skills.registry import ARTICULATED
+
+FURNITURE_TYPES = ARTICULATED  # oven, cabinet, drawer
+PREDICATE_HINTS = {"what": "what: cup", "support": "support: plate", "container": "container: bowl",
+                   "on": "on: hook", "at_least": "at_least: 0.6", "direction": "direction: away_from_robot",
+                   "min_distance_m": "min_distance_m: 0.05"}
+# key → (low, high, low_open, high_open)
+PREDICATE_RANGES = {"at_least": (0, 1, False, False), "at_most": (0, 1, False, False),
+                    "min_height_m": (0, 1, True, False), "min_distance_m": (0, 1, True, False),
+                    "max_tilt_deg": (0, 180, True, True)}
+
+
+def _show(v: Any) -> str:
+    text = repr(tuple(v)).replace("(", "[").replace(")", "]") if isinstance(v, tuple) else repr(v)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _suggest(word: Any, choices: Sequence[str]) -> str:
+    close = difflib.get_close_matches(str(word), list(choices), n=1, cutoff=0.6)
+    return f"Did you mean `{close[0]}`? " if close else ""
+
+
+class SuccessChecks:
+    """`success:` list → PredicateSpec list, with key paths in every error."""
+
+    fail: Any
+    mapping: Any
+    keys: Any
+    object_id: Any
+    number: Any
+
+    def success(self, raw: Any, objects: list[ObjectSpec]) -> list[PredicateSpec]:
+        if not isinstance(raw, list) or not raw:
+            raise self.fail("success", f"must be a non-empty list of predicates, got {_show(raw)}",
+                            "Write e.g. success: [{predicate: lifted, what: cup, min_height_m: 0.05}].")
+        by_id = {o.id: o for o in objects}
+        out: list[PredicateSpec] = []
+        for i, item in enumerate(raw):
+            key = f"success[{i}]"
+            d = self.mapping(item, key, "{predicate: lifted, what: cup}")
+            p = d.get("predicate")
+            if not isinstance(p, str) or p not in PREDICATES:
+                raise self.fail(f"{key}.predicate", "is missing" if p is None else f"{_show(p)} is not a predicate",
+                                f"{_suggest(p, list(PREDICATES))}Write one of: {', '.join(PREDICATES)}.")
+            req, opt = PREDICATES[p]
+            self.keys(d, key, ("predicate",) + req + opt, f"`{p}`", req, PREDICATE_HINTS)
+            args = {k: self.pred_arg(p, k, d[k], f"{key}.{k}", by_id) for k in req + opt if k in d}
+            if p == "joint_fraction":
+                if "at_least" not in args and "at_most" not in args:
+                    raise self.fail(f"{key}.at_least", "joint_fraction needs `at_least` or `at_most`",
+                                    "Write e.g. at_least: 0.8 (open) or at_most: 0.1 (closed).")
+                if args.get("at_least", 0.0) > args.get("at_most", 1.0):
+                    raise self.fail(f"{key}.at_most", "is below at_least, so the predicate can never hold",
+                                    "Make at_most >= at_least.")
+            what = str(args["what"]).split(".")[0]
+            for other in ("support", "container", "on"):
+                if args.get(other) == what:
+                    raise self.fail(f"{key}.{other}", f"names `{what}`, the same object as `what`",
+                                    "Name a different object.")
+            out.append(PredicateSpec(p, args))
+        return out
+
+    def pred_arg(self, p: str, k: str, v: Any, key: str, by_id: dict[str, ObjectSpec]) -> Any:
+        if k == "what" and p == "fraction_inside":
+            if not isinstance(v, str) or not v.endswith(".contents"):
+                raise self.fail(key, f"must name an object's contents, got {_show(v)}",
+                                f"Write e.g. what: {next(iter(by_id))}.contents.")
+            oid = v[: -len(".contents")]
+            if oid not in by_id:
+                raise self.fail(key, f"`{oid}` is not an object in the scene",
+                                _suggest(oid, list(by_id)) + f"Scene ids: {', '.join(by_id)}.")
+            if by_id[oid].contents is None:
+                raise self.fail(key, f"`{oid}` has no contents",
+                                f"Add contents: {{particles: 40}} to `{oid}` in scene.objects.")
+            return v
+        if k in ("what", "support", "container", "on"):
+            oid = self.object_id(v, key, by_id)
+            need = {("joint_fraction", "what"): FURNITURE_TYPES, ("pressed", "what"): ("button",),
+                    ("cut", "what"): ("fruit",), ("hung", "on"): ("hook",)}.get((p, k))
+            if need and by_id[oid].type not in need:
+                raise self.fail(key, f"`{p}` needs an object of type {', '.join(need)} here, and `{oid}` is a "
+                                     f"{by_id[oid].type}", "Name an object of that type.")
+            return oid
+        if k == "direction":
+            if isinstance(v, str):
+                if v not in DIRECTION_WORDS:
+                    raise self.fail(key, f"`{v}` is not a direction", f"{_suggest(v, DIRECTION_WORDS)}Write one of "
+                                    f"{', '.join(DIRECTION_WORDS)}, or a vector like [1, 0, 0].")
+                return v
+            if not isinstance(v, (list, tuple)) or len(v) != 3:
+                raise self.fail(key, f"must be a direction word or a list of 3 numbers, got {_show(v)}",
+                                "Write e.g. direction: away_from_robot or direction: [1, 0, 0].")
+            vec = [self.number(x, f"{key}[{i}]") for i, x in enumerate(v)]
+            if not any(vec):
+                raise self.fail(key, "must not be the zero vector", "Write e.g. direction: [1, 0, 0].")
+            return vec
+        return self.number(v, key, *PREDICATE_RANGES[k])
+
+

@@ -35,12 +35,14 @@ class ModelConfig:
     # PointNeXt encoder-decoder
     width: int = 32  # stem embedding width (level 0)
     stage_widths: tuple[int, ...] = (64, 128, 256)  # one set-abstraction stage each
-    stage_strides: tuple[int, ...] = (4, 4, 4)  # scene points kept per stage = N / stride
+    stage_strides: tuple[int, ...] = (8, 4, 4)  # scene points kept per stage = N / stride
     stage_blocks: tuple[int, ...] = (1, 1, 0)  # InvResMLP blocks after each SA stage
     k_neighbors: int = 16
     expansion: int = 2  # InvResMLP hidden = expansion * width
     radius: float = 0.05  # relative-position scale of level 1 (m); doubles per stage
     keep_queries: bool = True  # FPS always keeps the query anchors at every level
+    global_context: bool = True  # append max-pooled coarsest-level features to H_Q before fusion
+    fps_max_iters: int = 64  # 0 = exact FPS; else FPS within kd-cells, <= this many sequential steps
     n_freqs: int = 6  # Fourier bands of gamma(q)
     fourier_base: float = 0.02  # finest wavelength-ish scale (m) of gamma(q)
     # text
@@ -51,7 +53,7 @@ class ModelConfig:
     d_cond: int = 128
     # transformer denoiser
     d_model: int = 64
-    n_heads: int = 4
+    n_heads: int = 2
     n_layers: int = 2
     ff_mult: int = 2
     dropout: float = 0.0
@@ -74,6 +76,7 @@ class ModelConfig:
                      "d_model", "n_heads", "n_layers", "ff_mult"):
             _pos(name, getattr(self, name))
         _pos("radius", self.radius)
+        _check(self.fps_max_iters >= 0, f"`fps_max_iters` must be >= 0, got {self.fps_max_iters}")
         _pos("fourier_base", self.fourier_base)
         _check(0.0 <= self.dropout < 1.0, f"`dropout` must be in [0, 1), got {self.dropout}")
         _check(
@@ -86,6 +89,10 @@ class ModelConfig:
     def m(self) -> int:
         return self.horizon - 1
 
+    @property
+    def late_text(self) -> bool:
+        return self.fusion == "late"
+
 
 @dataclass
 class DiffusionConfig:
@@ -94,8 +101,8 @@ class DiffusionConfig:
     beta_start: float = 1e-4  # linear schedule only
     beta_end: float = 2e-2
     disp_scale: float = 0.05  # x_0 = (q^t - q^{t-1}) / disp_scale  (m)
-    sample_steps: int = 10  # DDIM steps at inference
-    n_samples: int = 10  # M samples per query set
+    sample_steps: int = 5  # DDIM steps at inference
+    n_samples: int = 4  # M samples per query set (evaluation passes M = 10)
     eta: float = 0.0  # DDIM eta (0 = deterministic given x_K)
     clip_x0: float = 6.0  # clamp of x̂_0 during sampling, normalised units (0 = off)
     aggregate: str = "mean"  # "mean" | "medoid" over the M samples
@@ -153,7 +160,7 @@ class TrainConfig:
     warmup: int = 100
     grad_clip: float = 1.0
     seed: int = 0
-    n_scene: int = 1024  # scene points per training sample (random subset)
+    n_scene: int = 2048  # scene points per training sample (random subset); also the predictor's cap
     n_query: int = 64  # queries per training sample (random subset, roles kept)
     ckpt_every: int = 500  # steps between resume checkpoints (0 = only at the end)
     log_every: int = 50
@@ -239,8 +246,8 @@ def preset(name: str) -> FlowConfig:
         return FlowConfig(
             name="small",
             model=ModelConfig(width=16, stage_widths=(32, 64), stage_strides=(4, 4), stage_blocks=(1, 1),
-                              k_neighbors=12, n_freqs=4, text_encoder="hash", text_dim=64, d_cond=64,
-                              d_model=48, n_heads=4, n_layers=2),
+                              k_neighbors=12, n_freqs=4, text_encoder="minilm", text_dim=384, d_cond=64,
+                              d_model=48, n_heads=2, n_layers=2),
             diffusion=DiffusionConfig(n_steps=100, sample_steps=8, n_samples=8),
             train=TrainConfig(steps=1500, batch_size=8, lr=2e-3, warmup=50, n_scene=512, n_query=48,
                               data="synthetic:512"),

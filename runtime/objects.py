@@ -128,6 +128,12 @@ BUILDERS: dict[str, Callable[[ObjectSpec, int], Built]] = {
     "plate": build_plate,
 }
 
+# Furniture (oven, cabinet, drawer, button, hook) and props (mug, basket, bottle,
+# knife, fruit); containers get `contents: {particles: N}`.
+from runtime.props import register as _register_catalogue  # noqa: E402  (needs Built above)
+
+_register_catalogue(BUILDERS)
+
 
 def base_offset(b: Built) -> float:
     """z of the body frame above the object's bottom (boxes/plates are centred)."""

@@ -17,6 +17,7 @@ from typing import Any, Callable
 
 POLICIES: dict[str, str] = {
     "affordance": "skills.ops:build_affordance_tree",
+    "scripted": "runtime.scripted:build_scripted_tree",  # embodiment from RunOptions.embodiment
 }
 
 

@@ -72,8 +72,47 @@ def held(w: World, what: str) -> Result:
     return float(h), h
 
 
+def joint_fraction(w: World, what: str, at_least: float | None = None, at_most: float | None = None) -> Result:
+    """value: the articulated joint's position as a fraction of its range (0 closed, 1 open)."""
+    from runtime.props_state import joint_fraction_of
+
+    f = joint_fraction_of(w, what)
+    holds = (at_least is None or f >= at_least) and (at_most is None or f <= at_most)
+    return f, bool(holds)
+
+
+def fraction_inside(w: World, what: str, container: str, at_least: float) -> Result:
+    """value: share of `X.contents` particles whose centre is inside the container's inner volume."""
+    from runtime.props_state import particles_inside
+
+    f = particles_inside(w, what.split(".")[0], container)
+    return f, f >= at_least
+
+
+def pressed(w: World, what: str) -> Result:
+    """value: deepest cap depression / switch depression (≥ 1 once the switch point was passed)."""
+    st = w.objects[what].state
+    return st.get("max_depression", 0.0) / st.get("switch_m", 1.0), bool(st.get("pressed", False))
+
+
+def cut(w: World, what: str) -> Result:
+    """value: deepest downward blade pass through the fruit as a fraction of its height."""
+    st = w.objects[what].state
+    return (1.0 if st.get("cut") else st.get("depth", 0.0)), bool(st.get("cut", False))
+
+
+def hung(w: World, what: str, on: str) -> Result:
+    """value: height (m) of the object's bottom above the table; holds when it touches the
+    hook's peg and nothing else carries it (no table, other object or gripper contact)."""
+    from runtime.props_state import hung_state
+
+    return hung_state(w, what, on)
+
+
 PREDICATE_FNS: dict[str, Callable[..., Result]] = {
     "lifted": lifted, "on": on, "inside": inside, "upright": upright, "moved": moved, "held": held,
+    "joint_fraction": joint_fraction, "fraction_inside": fraction_inside, "pressed": pressed, "cut": cut,
+    "hung": hung,
 }
 
 

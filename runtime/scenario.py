@@ -11,7 +11,6 @@ caller applies `apply_randomization(scn, seed)` per run (seed from `--seed` or
 from __future__ import annotations
 
 import copy
-import difflib
 import math
 import re
 from pathlib import Path

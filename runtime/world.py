@@ -88,6 +88,9 @@ class World:
             if self.steps % MONITOR_EVERY == 0:
                 for b in self._monitored:
                     b.monitor(b, self.cid)
+                    if b.state.pop("relabel", False):  # a monitor replaced bodies (fruit split)
+                        self.labels = self._labels()
+                        self.body_to_id = {x.body: oid for oid, x in self.objects.items()}
 
     def settle(self, seconds: float) -> None:
         self.step(int(round(seconds * PHYSICS_HZ)))
@@ -99,10 +102,12 @@ class World:
     def _labels(self) -> dict[int, str]:
         labels = {self.table: "table"}
         for link in range(-1, p.getNumJoints(self.robot.body, physicsClientId=self.cid)):
-            labels[self.robot.body + ((link + 1) << 24)] = "robot"
+            labels[self.robot.body + ((link + 1) << 24)] = getattr(self.robot, "label", "robot")
         for oid, b in self.objects.items():
             for part, link in b.parts.items():
                 labels[b.body + ((link + 1) << 24)] = oid if part == "body" else f"{oid}/{part}"
+            for body in b.extra_bodies:  # particles ("<id>/contents"), fruit halves ("<id>")
+                labels[body] = b.state.get("extra_labels", {}).get(body, f"{oid}/contents")
         return labels
 
     # --- privileged state (oracle, scripted policy, predicates only) -------

@@ -19,6 +19,15 @@ from flow.model.predictor import DiffusionFlow, aggregate
 from flow.text import HashTextEncoder, make_text_encoder
 
 
+@pytest.fixture(autouse=True)
+def _one_thread():
+    """Tiny models: one intra-op thread is as fast and immune to oversubscription on a shared CPU."""
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
 def tiny() -> FlowConfig:
     return preset("tiny")
 
@@ -71,7 +80,7 @@ def test_encoder_shapes_and_query_slicing():
         h = enc(scene, q, roles)
         hq = enc.query_features(scene, q, roles)
     assert h.shape == (2, 10 + 96, enc.out_dim) and hq.shape == (2, 10, enc.out_dim)
-    assert torch.equal(hq, h[:, :10])
+    assert torch.allclose(hq, h[:, :10], atol=1e-5)  # query-only last propagation == slicing H
     # queries stay anchors: the sampler keeps indices 0..Nq-1 at every level
     sel = enc._sample(torch.cat([q, scene[..., :3]], 1), 10, 4)
     assert torch.equal(sel[:, :10], torch.arange(10).expand(2, 10)) and sel.shape[1] == 10 + 24

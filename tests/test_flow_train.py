@@ -14,6 +14,15 @@ from flow.model.network import FlowNet
 from flow.train import build_config, lr_at, main, resume_path, spawn_local, train
 
 
+@pytest.fixture(autouse=True)
+def _one_thread():
+    """Tiny models: one intra-op thread is as fast and immune to oversubscription on a shared CPU."""
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
 def _samples(n: int = 64, seed: int = 0):
     return make_synthetic(n, seed=seed, n_scene=128, n_tool=4, n_target=12)
 

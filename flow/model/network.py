@@ -1,7 +1,8 @@
 """FlowNet: PointNeXt query features + text fusion + prefix-token transformer denoiser.
 
   H_Q = PointNeXt(P, Q_tool, Q_target)|_Q              (B, Nq, C)
-  C   = Fuse(H_Q, z_l) = MLP([H_Q; z_l])                 (B, Nq, d_cond)   late fusion
+  C   = Fuse(H_Q, z_l) = MLP([H_Q; z_l; g])              (B, Nq, d_cond)   late fusion
+        (g: max-pooled coarsest-level feature, scene-wide context; `global_context`)
         (early fusion: z_l is added to every point embedding and C = MLP(H_Q))
   per query: tokens [c_cond; x_k^1 .. x_k^m]             (B*Nq, m+1, d_model)
         c_cond = W_c C + MLP(sinusoid(k)),  x_k^t token = W_x x_k^t + p_t
@@ -27,6 +28,26 @@ def sinusoid(k: Tensor, dim: int) -> Tensor:
     return nn.functional.pad(emb, (0, dim - 2 * half))
 
 
+class Block(nn.Module):
+    """Pre-norm transformer encoder layer (SDPA attention: fast for the short m+1 sequences)."""
+
+    def __init__(self, d: int, n_heads: int, d_ff: int, dropout: float) -> None:
+        super().__init__()
+        self.n1, self.n2 = nn.LayerNorm(d), nn.LayerNorm(d)
+        self.qkv = nn.Linear(d, 3 * d)
+        self.proj = nn.Linear(d, d)
+        self.ff = nn.Sequential(nn.Linear(d, d_ff), nn.GELU(), nn.Dropout(dropout), nn.Linear(d_ff, d))
+        self.drop = nn.Dropout(dropout)
+        self.h, self.p = n_heads, dropout
+
+    def forward(self, x: Tensor) -> Tensor:
+        s, l, d = x.shape  # (S, L, d)
+        q, k, v = self.qkv(self.n1(x)).view(s, l, 3, self.h, d // self.h).permute(2, 0, 3, 1, 4)  # (S, H, L, dh)
+        a = nn.functional.scaled_dot_product_attention(q, k, v, dropout_p=self.p if self.training else 0.0)
+        x = x + self.drop(self.proj(a.transpose(1, 2).reshape(s, l, d)))
+        return x + self.drop(self.ff(self.n2(x)))
+
+
 class Denoiser(nn.Module):
     """Transformer encoder over [c_cond; x_k^{1:m}], one sequence per query."""
 
@@ -37,9 +58,7 @@ class Denoiser(nn.Module):
         self.k_embed = nn.Sequential(nn.Linear(d, d), nn.GELU(), nn.Linear(d, d))
         self.x_proj = nn.Linear(3, d)
         self.pos = nn.Parameter(torch.randn(cfg.m, d) * 0.02)  # learned step position embedding
-        layer = nn.TransformerEncoderLayer(d, cfg.n_heads, cfg.ff_mult * d, cfg.dropout, activation="gelu",
-                                           batch_first=True, norm_first=True)
-        self.encoder = nn.TransformerEncoder(layer, cfg.n_layers, enable_nested_tensor=False)
+        self.blocks = nn.ModuleList(Block(d, cfg.n_heads, cfg.ff_mult * d, cfg.dropout) for _ in range(cfg.n_layers))
         self.norm = nn.LayerNorm(d)
         self.out = nn.Linear(d, 3)
         self.d = d
@@ -48,7 +67,9 @@ class Denoiser(nn.Module):
         """xk (S, m, 3), k (S,), cond (S, d_cond) → ε̂ (S, m, 3)."""
         c = self.cond_proj(cond) + self.k_embed(sinusoid(k, self.d))  # (S, d)
         x = self.x_proj(xk) + self.pos  # (S, m, d)
-        h = self.encoder(torch.cat([c.unsqueeze(1), x], dim=1))  # (S, m+1, d)
+        h = torch.cat([c.unsqueeze(1), x], dim=1)  # (S, m+1, d): prefix condition token + step tokens
+        for blk in self.blocks:
+            h = blk(h)
         return self.out(self.norm(h[:, 1:]))
 
 
@@ -57,7 +78,8 @@ class FlowNet(nn.Module):
         super().__init__()
         self.cfg = cfg
         self.encoder = PointNeXtQuery(cfg)
-        c_in = self.encoder.out_dim + (cfg.text_dim if cfg.fusion == "late" else 0)
+        c_in = self.encoder.out_dim + (cfg.text_dim if cfg.late_text else 0)
+        c_in += self.encoder.global_dim if cfg.global_context else 0
         self.fuse = nn.Sequential(nn.Linear(c_in, cfg.d_cond), nn.GELU(), nn.Linear(cfg.d_cond, cfg.d_cond))
         self.denoiser = Denoiser(cfg)
 
@@ -65,10 +87,14 @@ class FlowNet(nn.Module):
         """scene (B, Ns, 6), queries (B, Nq, 3), roles (B, Nq), text (B, D) → C (B, Nq, d_cond)."""
         if text.shape[-1] != self.cfg.text_dim:
             raise ValueError(f"text embedding has dim {text.shape[-1]}, the model expects `text_dim`={self.cfg.text_dim}")
-        hq = self.encoder.query_features(scene, queries, roles, text if self.cfg.fusion == "early" else None)
-        if self.cfg.fusion == "late":
-            hq = torch.cat([hq, text.unsqueeze(1).expand(-1, hq.shape[1], -1)], dim=-1)
-        return self.fuse(hq)
+        hq, glob = self.encoder.query_features(scene, queries, roles, text if self.cfg.fusion == "early" else None,
+                                               with_global=True)
+        parts = [hq]  # (B, Nq, C)
+        if self.cfg.late_text:
+            parts.append(text.unsqueeze(1).expand(-1, hq.shape[1], -1))  # z_l per query (late fusion)
+        if self.cfg.global_context:
+            parts.append(glob.unsqueeze(1).expand(-1, hq.shape[1], -1))
+        return self.fuse(torch.cat(parts, dim=-1))
 
     def eps(self, xk: Tensor, k: Tensor, cond: Tensor) -> Tensor:
         """xk (B, Nq, m, 3), k (B,), cond (B, Nq, d_cond) → ε̂ (B, Nq, m, 3)."""

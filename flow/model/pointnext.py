@@ -25,12 +25,40 @@ from flow.config import ModelConfig
 TOOL, TARGET = 0, 1
 
 
-def farthest_point_sample(xyz: Tensor, m: int) -> Tensor:
-    """Iterative FPS starting at index 0. xyz (B, N, 3) → idx (B, m), m <= N."""
+def farthest_point_sample(xyz: Tensor, m: int, max_iters: int = 0) -> Tensor:
+    """FPS. xyz (B, N, 3) → idx (B, m), m <= N.
+
+    max_iters = 0: exact iterative FPS from index 0 (m sequential steps).
+    max_iters > 0 and m > max_iters: the points are split into P = 2^d equal
+    kd-cells (median splits along each cell's widest axis) and exact FPS runs
+    in all cells at once, m / P samples each — ≤ max_iters sequential steps.
+    """
     b, n, _ = xyz.shape
     m = min(m, n)
     if m == n:
         return torch.arange(n, device=xyz.device).expand(b, n)
+    if max_iters <= 0 or m <= max_iters:
+        return _fps(xyz, m)
+    depth = max(0, min(math.ceil(math.log2(m / max_iters)), int(math.log2(max(1, n // 16)))))
+    p = 2 ** depth
+    n_pad = math.ceil(n / p) * p
+    order = torch.arange(n_pad, device=xyz.device) % n  # pad by repeating points (never re-picked)
+    order = order.expand(b, n_pad).reshape(b, 1, n_pad)
+    for _ in range(depth):  # split every cell in two along its widest axis
+        pts = gather(xyz, order)  # (B, C, n_c, 3)
+        axis = (pts.amax(2) - pts.amin(2)).argmax(-1)  # (B, C)
+        key = pts.gather(3, axis[:, :, None, None].expand(-1, -1, pts.shape[2], 1)).squeeze(-1)
+        order = order.gather(2, key.argsort(dim=2))
+        order = order.reshape(b, order.shape[1] * 2, -1)
+    cells = order.reshape(b * p, -1)  # (B*P, n_c)
+    cell_xyz = gather(xyz, order).reshape(b * p, -1, 3)
+    sub = _fps(cell_xyz, math.ceil(m / p))  # (B*P, m_c)
+    idx = cells.gather(1, sub).reshape(b, -1)
+    return idx[:, :m]
+
+
+def _fps(xyz: Tensor, m: int) -> Tensor:
+    b, n, _ = xyz.shape
     idx = torch.empty(b, m, dtype=torch.long, device=xyz.device)
     dist = torch.full((b, n), float("inf"), device=xyz.device, dtype=xyz.dtype)
     far = torch.zeros(b, dtype=torch.long, device=xyz.device)
@@ -68,19 +96,25 @@ def fourier(q: Tensor, n_freqs: int, base: float) -> Tensor:
 
 
 class LocalAggregation(nn.Module):
-    """Group kNN neighbours, MLP on [feature, Δxyz / r], max-pool over K."""
+    """PointNeXt local aggregation: h_i = ReLU(max_{j∈kNN(i)} W_f f_j + W_p (p_j - p_i) / r), then Linear + LN.
+
+    Computed exactly as max_j (W_f f_j + W_p p_j / r) - W_p p_i / r: the linear
+    maps run per point, the grouping is a gather + max (ReLU commutes with max).
+    """
 
     def __init__(self, c_in: int, c_out: int, radius: float) -> None:
         super().__init__()
         self.radius = radius
-        self.mlp = nn.Sequential(nn.Linear(c_in + 3, c_out), nn.GELU(), nn.Linear(c_out, c_out))
+        self.f = nn.Linear(c_in, c_out)
+        self.p = nn.Linear(3, c_out, bias=False)
+        self.post = nn.Linear(c_out, c_out)
         self.norm = nn.LayerNorm(c_out)
 
     def forward(self, xyz: Tensor, feats: Tensor, centres: Tensor, idx: Tensor) -> Tensor:
         # xyz (B, N, 3), feats (B, N, C), centres (B, M, 3), idx (B, M, K) → (B, M, C_out)
-        rel = (gather(xyz, idx) - centres.unsqueeze(2)) / self.radius  # (B, M, K, 3)
-        h = self.mlp(torch.cat([gather(feats, idx), rel], dim=-1))  # (B, M, K, C_out)
-        return self.norm(h.max(dim=2).values)
+        g = self.f(feats) + self.p(xyz / self.radius)  # (B, N, C_out)
+        h = gather(g, idx).amax(dim=2) - self.p(centres / self.radius)  # (B, M, C_out)
+        return self.norm(self.post(torch.relu(h)))
 
 
 class InvResMLP(nn.Module):
@@ -133,6 +167,7 @@ class PointNeXtQuery(nn.Module):
             self.blocks.append(nn.ModuleList(InvResMLP(c_out, r, cfg.expansion) for _ in range(cfg.stage_blocks[i])))
         # decoder: level l+1 → l; level l ≥ 1 keeps its encoder width, level 0 outputs stage_widths[0]
         self.out_dim = cfg.stage_widths[0]
+        self.global_dim = cfg.stage_widths[-1]
         self.fp = nn.ModuleList()
         c_coarse = widths[-1]
         for lvl in range(len(widths) - 2, -1, -1):
@@ -160,11 +195,16 @@ class PointNeXtQuery(nn.Module):
             anchors = torch.arange(nq, device=xyz.device).expand(b, nq)
             if m == 0:
                 return anchors
-            return torch.cat([anchors, nq + farthest_point_sample(xyz[:, nq:], m)], dim=1)
-        return farthest_point_sample(xyz, max(1, math.ceil(n / stride)))
+            return torch.cat([anchors, nq + farthest_point_sample(xyz[:, nq:], m, self.cfg.fps_max_iters)], dim=1)
+        return farthest_point_sample(xyz, max(1, math.ceil(n / stride)), self.cfg.fps_max_iters)
 
-    def forward(self, scene: Tensor, queries: Tensor, roles: Tensor, text: Tensor | None = None) -> Tensor:
-        """scene (B, Ns, 6), queries (B, Nq, 3), roles (B, Nq), text (B, D) → H (B, Nq + Ns, C)."""
+    def forward(self, scene: Tensor, queries: Tensor, roles: Tensor, text: Tensor | None = None,
+                queries_only: bool = False) -> Tensor:
+        """scene (B, Ns, 6), queries (B, Nq, 3), roles (B, Nq), text (B, D) → H (B, Nq + Ns, C).
+
+        queries_only: the last propagation (to full resolution) runs for the query rows
+        only → H|_Q (B, Nq, C), the same values at a fraction of the cost.
+        """
         k = self.cfg.k_neighbors
         nq = queries.shape[1]
         xyz = torch.cat([queries, scene[..., :3]], dim=1)  # (B, N, 3)
@@ -182,11 +222,17 @@ class PointNeXtQuery(nn.Module):
                     feats = blk(xyz, feats, idx)
             levels.append((xyz, feats))
         coarse_xyz, coarse = levels[-1]
-        for fp, (fine_xyz, skip) in zip(self.fp, reversed(levels[:-1])):
+        self.last_global = coarse.amax(dim=1)  # (B, C_L) scene-wide context of the coarsest level
+        for lvl, (fp, (fine_xyz, skip)) in enumerate(zip(self.fp, reversed(levels[:-1]))):
+            if queries_only and lvl == len(self.fp) - 1:
+                fine_xyz, skip = fine_xyz[:, :nq], skip[:, :nq]
             coarse = fp(fine_xyz, skip, coarse_xyz, coarse)
             coarse_xyz = fine_xyz
         return coarse  # (B, N, out_dim)
 
-    def query_features(self, scene: Tensor, queries: Tensor, roles: Tensor, text: Tensor | None = None) -> Tensor:
-        """H_Q = H|_Q: (B, Nq, C) — the decoder features at the query indices."""
-        return self.forward(scene, queries, roles, text)[:, : queries.shape[1]]
+    def query_features(self, scene: Tensor, queries: Tensor, roles: Tensor, text: Tensor | None = None,
+                       with_global: bool = False) -> Tensor | tuple[Tensor, Tensor]:
+        """H_Q = H|_Q: (B, Nq, C) — the decoder features at the query indices
+        (and, with_global, the max-pooled coarsest-level feature (B, C_L))."""
+        hq = self.forward(scene, queries, roles, text, queries_only=True)
+        return (hq, self.last_global) if with_global else hq

@@ -2,7 +2,8 @@
 
 predict(query, seed) → (Nq, T, 3) absolute world positions, tool rows first.
 The scene and queries are moved into a local frame centred at the queries'
-centroid (axes stay world-aligned), M = `n_samples` displacement sequences are
+centroid (axes stay world-aligned), scenes denser than the training
+`n_scene` are subsampled to it (seeded) so the point density matches training, M = `n_samples` displacement sequences are
 drawn with DDIM (η = 0, `sample_steps` steps, batched as (M·Nq, m+1) token
 sequences), and the returned flow is the per-query **mean** of the M samples
 (`aggregate="mean"`, default) or the **medoid** sample (`aggregate="medoid"`:
@@ -28,7 +29,7 @@ class DiffusionFlow(FlowPredictor):
 
     def __init__(self, checkpoint: str | None = None, *, net: FlowNet | None = None, cfg: FlowConfig | None = None,
                  n_samples: int | None = None, sample_steps: int | None = None, aggregate: str | None = None,
-                 max_scene: int = 4096, device: str = "cpu", text_encoder: TextEncoder | None = None) -> None:
+                 max_scene: int | None = None, device: str = "cpu", text_encoder: TextEncoder | None = None) -> None:
         if checkpoint is not None:
             net, cfg, _ = load_checkpoint(checkpoint, device)
         if net is None or cfg is None:
@@ -41,7 +42,7 @@ class DiffusionFlow(FlowPredictor):
         self.aggregate = aggregate or cfg.diffusion.aggregate
         if self.aggregate not in ("mean", "medoid"):
             raise ValueError(f"`aggregate` must be 'mean' or 'medoid', got {self.aggregate!r}")
-        self.max_scene = max_scene
+        self.max_scene = max_scene or cfg.train.n_scene  # match the training point density
         m = cfg.model
         self.text = text_encoder or make_text_encoder(m.text_encoder, m.text_dim, m.text_path)
         self.horizon = m.horizon

@@ -81,6 +81,7 @@ class RGBDGrounder(Grounder):
         if not 0 < eps_m < 0.1:
             raise ValueError(f"`eps_m` must be in (0, 0.1), got {eps_m}")
         self.min_points, self.eps, self.above = min_points, eps_m, above_m
+        import open3d  # noqa: F401  (load it now, not in the middle of a tick)
 
     def ground(self, obs: Observation, object_id: str, text: str, part: str | None = None) -> Region:
         import open3d as o3d

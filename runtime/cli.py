@@ -88,6 +88,9 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument(a, default=d, help=h)
     p.add_argument("--planner", default=None, help=planner_help)
     p.add_argument("--json", metavar="OUT.json", default=None)
+    p = sub.add_parser("trace", help="draw a Rerun recording's behaviour-tree timeline as a PNG")
+    p.add_argument("rrd")
+    p.add_argument("--png", required=True)
     for name, (target, help_) in EXTERNAL.items():
         if _external_available(target):
             q = sub.add_parser(name, help=help_, add_help=False)
@@ -208,6 +211,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             return cmd_plan(args)
         if args.cmd == "regress":
             return cmd_regress(args)
+        if args.cmd == "trace":
+            from runtime.trace_plot import plot_trace
+
+            if not Path(args.rrd).is_file():
+                raise BadInput(f"{args.rrd}: no such recording.")
+            try:
+                print(plot_trace(args.rrd, args.png))
+            except ValueError as e:
+                raise BadInput(str(e)) from None
+            return 0
     except BadInput as e:
         print(f"bridgeact: {e}", file=sys.stderr)
         return 2

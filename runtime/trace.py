@@ -391,6 +391,9 @@ class Tracer:
             self._flush_scalars()
             if self._path_dirty:
                 self._send_path()
+            if self._nodes:  # node entities in depth-first tree order (for timeline plots)
+                order = "\n".join(st.entity for st in self._nodes.values())
+                self._rec.log("/bt_order", self._rr.TextDocument(order), static=True)
             self._rec.flush()
         finally:
             self._rec.disconnect()

@@ -126,7 +126,7 @@ def with_regrasp(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Be
         "oven", "cabinet", "drawer", "knife") else None
     regrasp = grasp_tree(ctx, i, Step("grasp", held, None, region))
     retry = _seq("regrasp and retry", [GraspLost(ctx, i, held), regrasp, FACTORIES[step.op](ctx, i, step)])
-    return py_trees.composites.Selector(name=first.name, memory=True, children=[first, retry])
+    return py_trees.composites.Selector(name=f"{first.name} [regrasp once]", memory=True, children=[first, retry])
 
 
 def build_tree(ctx: SkillContext, steps: list[Step]) -> py_trees.composites.Sequence:

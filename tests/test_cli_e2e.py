@@ -30,6 +30,14 @@ def test_pickup_run_writes_result_and_trace(root, tmp_path):
     ents = entity_paths(rrd)
     assert "/bt/task/plan/0_grasp_cup/Execute_grasp" in ents
     assert "/world/tcp_path" in ents and "/world/camera/rgb" in ents
+    png = tmp_path / "trace.png"
+    p = _cli("trace", str(rrd), "--png", str(png))
+    assert p.returncode == 0 and png.stat().st_size > 5000
+    from runtime.trace_plot import read_statuses
+
+    statuses, order = read_statuses(rrd)
+    assert order[0] == "/bt/task" and any(p.endswith("/Execute_grasp") for p in order)
+    assert max(v for _, v in statuses["/bt/task"]) == 2.0  # the task ended in SUCCESS
 
 
 def test_same_seed_same_result(root, tmp_path):

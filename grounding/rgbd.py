@@ -40,7 +40,7 @@ def colour_class(lab: np.ndarray, hues: np.ndarray) -> np.ndarray:
     chroma = np.hypot(lab[:, 1], lab[:, 2])
     hue = np.arctan2(lab[:, 2], lab[:, 1])
     dh = np.abs((hue[:, None] - hues[None, :] + np.pi) % (2 * np.pi) - np.pi)
-    cls = 2 + np.argmin(dh, axis=1)
+    cls = 2 + np.asarray(_GROUP)[np.argmin(dh, axis=1)]
     cls[chroma < ACHROMATIC_CHROMA] = np.where(lab[chroma < ACHROMATIC_CHROMA, 0] > DARK_L, 0, 1)
     return cls
 
@@ -50,9 +50,18 @@ CHROMATIC = [n for n, v in _PAL.items() if np.hypot(v[1], v[2]) >= ACHROMATIC_CH
 CHROMATIC_HUES = np.array([np.arctan2(_PAL[n][2], _PAL[n][1]) for n in CHROMATIC])
 
 
+# Colours whose hues lie within 10° are one class (brown and orange differ in lightness only,
+# which shading also changes): class index of each chromatic palette entry.
+_GROUP = list(range(len(CHROMATIC)))
+for _i in range(len(CHROMATIC)):
+    for _j in range(_i):
+        if abs((CHROMATIC_HUES[_i] - CHROMATIC_HUES[_j] + np.pi) % (2 * np.pi) - np.pi) < np.radians(10):
+            _GROUP[_i] = _GROUP[_j]
+
+
 def class_of_name(name: str) -> int:
     if name in CHROMATIC:
-        return 2 + CHROMATIC.index(name)
+        return 2 + _GROUP[CHROMATIC.index(name)]
     return 1 if name == "black" else 0
 
 
@@ -138,11 +147,57 @@ class RGBDGrounder(Grounder):
             raise GroundingError(f"`{text}` is not visible in the camera frame")
         if want is not None:  # one object seen as several clusters (rim vs. wall): merge same-colour neighbours
             best_sel = self._merge(pts, labels, cls, want, best, best_sel)
+        recovered = part is not None
+        if part is not None and "handle" in part:
+            # a handle bar on thin posts may be its own cluster (and another colour): attach small
+            # clusters standing within 3 cm of the object before looking for it
+            from scipy.spatial import cKDTree
+
+            tree = cKDTree(pts[best_sel])
+            for c in range(labels.max() + 1):
+                other = (labels == c) & ~best_sel
+                if 0 < other.sum() < 0.15 * best_sel.sum():
+                    d, _ = tree.query(pts[other], k=1, distance_upper_bound=0.03)
+                    if np.isfinite(d).any():
+                        best_sel = best_sel | other
+            handle = self._handle(pts, best_sel)
+            if handle is not None:
+                best_sel, recovered = handle, False
         mask = np.zeros(H * W, bool)
         mask[pix[best_sel]] = True
-        return Region(object_id, None, pts[best_sel], rgb[best_sel], mask.reshape(H, W),
-                      score=float(best_score), recovered=part is not None,
+        return Region(object_id, None if recovered else part, pts[best_sel], rgb[best_sel], mask.reshape(H, W),
+                      score=float(best_score), recovered=recovered,
                       info={"prompt_color": color, "prompt_type": type_, "cluster": int(best)})
+
+    def _handle(self, pts: np.ndarray, sel: np.ndarray, bin_m: float = 0.005,
+                max_depth_m: float = 0.12) -> np.ndarray | None:
+        """A handle is the sparse structure standing off the object's front (the side facing the robot).
+
+        Walk from the point sticking out furthest toward the robot back into the object in
+        `bin_m` slabs; the object's bulk begins at the first slab holding ≥ 3× the mean count
+        of the slabs in front of it (bar and posts are thin; door and side faces are not).
+        """
+        obj = pts[sel]
+        c = obj.mean(axis=0)
+        u = np.array([-c[0], -c[1], 0.0])
+        u /= max(np.linalg.norm(u), 1e-6)  # horizontal, toward the robot base
+        s = (obj - c) @ u  # (N,) how far toward the robot
+        top = float(s.max())
+        nb = int(max_depth_m / bin_m)
+        counts = np.histogram(s, bins=nb, range=(top - nb * bin_m, top))[0][::-1]  # front → back
+        cut = None
+        for k in range(2, nb):
+            if counts[k] >= max(3.0 * counts[:k].mean(), 25):
+                cut = top - k * bin_m
+                break
+        if cut is None:
+            return None
+        out = s > cut + 0.5 * bin_m
+        if out.sum() < self.min_points // 2 or out.sum() > 0.4 * len(s):
+            return None
+        handle = np.zeros_like(sel)
+        handle[np.flatnonzero(sel)[out]] = True
+        return handle
 
     def _merge(self, pts: np.ndarray, labels: np.ndarray, cls: np.ndarray, want: int, best: int,
                sel: np.ndarray, gap_m: float = 0.02) -> np.ndarray:

@@ -75,6 +75,10 @@ def register_flow(name: str) -> Callable[[Callable[..., FlowPredictor]], Callabl
 def make_flow(name: str, **kwargs: Any) -> FlowPredictor:
     from flow import keypoint  # noqa: F401  (registers the baseline)
 
+    if name == "diffusion" or name.endswith(".safetensors"):
+        from flow.model import predictor  # noqa: F401  (registers `diffusion`; imports torch)
+    if name.endswith(".safetensors"):  # --flow path/to/checkpoint.safetensors
+        return FLOWS["diffusion"](checkpoint=name, **kwargs)
     if name not in FLOWS:
         raise KeyError(f"unknown flow `{name}`; known: {', '.join(sorted(FLOWS))}")
     return FLOWS[name](**kwargs)

@@ -101,10 +101,11 @@ class DiffusionConfig:
     beta_start: float = 1e-4  # linear schedule only
     beta_end: float = 2e-2
     disp_scale: float = 0.05  # x_0 = (q^t - q^{t-1}) / disp_scale  (m)
-    sample_steps: int = 5  # DDIM steps at inference
+    sample_steps: int = 3  # DDIM steps at inference (leading spacing: k = 66, 33, 0)
     n_samples: int = 4  # M samples per query set (evaluation passes M = 10)
     eta: float = 0.0  # DDIM eta (0 = deterministic given x_K)
-    clip_x0: float = 6.0  # clamp of x̂_0 during sampling, normalised units (0 = off)
+    spacing: str = "leading"  # DDIM timesteps: "leading" (i·K/S) | "linspace" (K-1 → 0)
+    clip_x0: float = 4.0  # clamp of x̂_0 during sampling, normalised units (0.2 m per step; 0 = off)
     aggregate: str = "mean"  # "mean" | "medoid" over the M samples
 
     def __post_init__(self) -> None:
@@ -122,6 +123,7 @@ class DiffusionConfig:
         _check(self.n_samples >= 1, f"`n_samples` must be >= 1, got {self.n_samples}")
         _nonneg("eta", self.eta)
         _nonneg("clip_x0", self.clip_x0)
+        _check(self.spacing in ("leading", "linspace"), f"`spacing` must be 'leading' or 'linspace', got {self.spacing!r}")
         _check(self.aggregate in ("mean", "medoid"), f"`aggregate` must be 'mean' or 'medoid', got {self.aggregate!r}")
 
 
@@ -248,7 +250,7 @@ def preset(name: str) -> FlowConfig:
             model=ModelConfig(width=16, stage_widths=(32, 64), stage_strides=(4, 4), stage_blocks=(1, 1),
                               k_neighbors=12, n_freqs=4, text_encoder="minilm", text_dim=384, d_cond=64,
                               d_model=48, n_heads=2, n_layers=2),
-            diffusion=DiffusionConfig(n_steps=100, sample_steps=8, n_samples=8),
+            diffusion=DiffusionConfig(n_steps=100, sample_steps=5, n_samples=8),
             train=TrainConfig(steps=1500, batch_size=8, lr=2e-3, warmup=50, n_scene=512, n_query=48,
                               data="synthetic:512"),
         )

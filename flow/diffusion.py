@@ -69,8 +69,15 @@ class Diffusion:
         return (xk - (1 - a).sqrt() * eps) / a.sqrt()
 
     def timesteps(self, n: int) -> list[int]:
-        """n descending DDIM timesteps from K-1 to 0 (evenly spaced, unique)."""
-        ks = torch.linspace(self.n_steps - 1, 0, n).round().long().tolist()
+        """n descending, unique DDIM timesteps ending at 0.
+
+        `leading` (DDIM paper): k_i = i·K/n, i < n — skips the last K/n steps where ᾱ_k → 0
+        and x̂_0 = (x_k - sqrt(1-ᾱ) ε̂)/sqrt(ᾱ) is ill-conditioned; `linspace`: K-1 → 0.
+        """
+        if self.cfg.spacing == "leading":
+            ks = [round(i * self.n_steps / n) for i in range(n - 1, -1, -1)]
+        else:
+            ks = torch.linspace(self.n_steps - 1, 0, n).round().long().tolist()
         out: list[int] = []
         for k in ks:
             if not out or k != out[-1]:

@@ -108,9 +108,9 @@ def test_feature_propagation_recovers_anchor_exactly():
     assert torch.allclose(out[:, :8, :4], coarse, atol=1e-5)
 
 
-def test_flownet_eps_shapes_and_early_fusion():
-    for fusion in ("late", "early"):
-        cfg = tiny().replace(model={"fusion": fusion}).model
+def test_flownet_eps_shapes_fusion_and_ablations():
+    for fusion, keep in (("late", True), ("early", True), ("late", False)):
+        cfg = tiny().replace(model={"fusion": fusion, "keep_queries": keep}).model
         net = FlowNet(cfg)
         scene, q, roles = _inputs()
         text = torch.randn(2, cfg.text_dim)
@@ -195,6 +195,8 @@ def test_ddim_recovers_point_mass_and_is_deterministic():
     b = d.ddim_sample(fn, (3, 5, 3, 3), torch.Generator().manual_seed(7), steps=4)
     c = d.ddim_sample(fn, (3, 5, 3, 3), torch.Generator().manual_seed(8), steps=4)
     assert torch.equal(a, b) and not torch.allclose(a, c)
+    assert d.timesteps(4) == [75, 50, 25, 0]  # leading spacing
+    d.cfg.spacing = "linspace"
     assert d.timesteps(4) == [99, 66, 33, 0]
 
 

@@ -29,7 +29,8 @@ class DiffusionFlow(FlowPredictor):
 
     def __init__(self, checkpoint: str | None = None, *, net: FlowNet | None = None, cfg: FlowConfig | None = None,
                  n_samples: int | None = None, sample_steps: int | None = None, aggregate: str | None = None,
-                 max_scene: int | None = None, device: str = "cpu", text_encoder: TextEncoder | None = None) -> None:
+                 max_scene: int | None = None, device: str = "cpu", text_encoder: TextEncoder | None = None,
+                 num_threads: int | None = None) -> None:
         if checkpoint is not None:
             net, cfg, _ = load_checkpoint(checkpoint, device)
         if net is None or cfg is None:
@@ -46,6 +47,7 @@ class DiffusionFlow(FlowPredictor):
         m = cfg.model
         self.text = text_encoder or make_text_encoder(m.text_encoder, m.text_dim, m.text_path)
         self.horizon = m.horizon
+        self.num_threads = num_threads  # torch intra-op threads during predict (None: leave as is)
 
     def _inputs(self, query: FlowQuery, seed: int) -> tuple[torch.Tensor, ...]:
         q = query.queries.astype(np.float32)  # (Nq, 3)
@@ -80,8 +82,14 @@ class DiffusionFlow(FlowPredictor):
         return flow.cpu().numpy()  # (M, Nq, T, 3)
 
     def predict(self, query: FlowQuery, seed: int = 0) -> np.ndarray:
-        flows = self.sample(query, seed)
-        return aggregate(flows, self.aggregate)
+        if self.num_threads is None:
+            return aggregate(self.sample(query, seed), self.aggregate)
+        prev = torch.get_num_threads()
+        torch.set_num_threads(self.num_threads)
+        try:
+            return aggregate(self.sample(query, seed), self.aggregate)
+        finally:
+            torch.set_num_threads(prev)
 
 
 def aggregate(flows: np.ndarray, how: str = "mean") -> np.ndarray:

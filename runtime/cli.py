@@ -55,7 +55,8 @@ def _common(p: argparse.ArgumentParser, planner_help: str) -> None:
     p.add_argument("--planner", default=None, help=planner_help)
     p.add_argument("--grounder", default="rgbd", help=f"region grounder: {', '.join(GROUNDERS)} (default rgbd; "
                    "oracle reads simulator labels)")
-    p.add_argument("--flow", default="keypoint", help=f"flow predictor: {', '.join(FLOWS)} (default keypoint)")
+    p.add_argument("--flow", default="keypoint", help=f"flow predictor: {', '.join(FLOWS)} or a diffusion "
+                   "checkpoint path (*.safetensors) (default keypoint)")
     p.add_argument("--policy", default="affordance", help=f"policy: {', '.join(_policies())} (default affordance)")
     p.add_argument("--renderer", default="auto", choices=("auto", "egl", "tiny"), help="camera renderer")
     p.add_argument("--rerun", metavar="OUT.rrd", default=None, help="write a Rerun recording")
@@ -101,6 +102,10 @@ def build_parser() -> argparse.ArgumentParser:
 def _check_names(args: argparse.Namespace) -> None:
     for attr, known in (("grounder", GROUNDERS), ("flow", FLOWS), ("policy", _policies())):
         v = getattr(args, attr, None)
+        if attr == "flow" and v is not None and v.endswith(".safetensors"):
+            if not Path(v).is_file():
+                raise BadInput(f"--flow: checkpoint {v} does not exist.")
+            continue
         if v is not None and v not in known:
             raise BadInput(f"--{attr}: `{v}` is not a known {attr}. Use one of: {', '.join(known)}.")
 

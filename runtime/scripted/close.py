@@ -1,0 +1,12 @@
+"""close: push the held handle back along the hinge arc / slide to the closed end."""
+from __future__ import annotations
+
+from runtime.scripted.articulated import check_fraction, move_joint
+from runtime.scripted.core import ScriptContext
+from runtime.spec import Step
+
+
+def script(sc: ScriptContext, step: Step, i: int):
+    goal = float(step.params.get("fraction", 0.05))
+    yield from move_joint(sc, step.target, max(0.0, goal - 0.05))
+    check_fraction(sc, step.target, at_most=goal + 0.1)

@@ -1,0 +1,302 @@
+"""Scripted demonstrator core: script runner behaviour, commands, embodiments, geometry.
+
+An op script is a generator `script(sc, step)` that yields commands (`Move`,
+`Gripper`, `Wait`) and raises `ScriptFailure(reason)` when the op cannot be
+done. `ScriptBehaviour` runs one script as a non-blocking py-trees behaviour:
+`initialise` starts the generator (sends the first command), `update` polls
+the running command and advances the script when it is done. All motion goes
+through the world's Ruckig `PoseController` (via `RobotInterface.move_to`),
+whatever the embodiment — the Franka (IK to joints) or the floating hand
+(constraint-driven free base).
+
+The demonstrator is privileged: scripts read object poses, part frames and
+joint states from the simulator (`sc.world`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, Generator, Iterator
+
+import numpy as np
+import py_trees
+from py_trees.common import Status
+from scipy.spatial.transform import Rotation
+
+from runtime.control import Unreachable
+from runtime.props_state import part_frame
+from runtime.shapes import link_frame
+from runtime.spec import Step
+
+
+class ScriptFailure(RuntimeError):
+    pass
+
+
+# --- embodiments ------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Embodiment:
+    name: str  # "franka" | "hand"
+    max_width_m: float = 0.08
+    tip_offset_m: float = 0.011  # fingertip beyond the TCP along the approach axis
+    palm_clear_m: float = 0.035  # palm starts this far behind the TCP
+    checks_reach: bool = True  # the Franka must pick IK-reachable wrist flips
+    speed: float = 1.0  # velocity scale of free-space moves
+    handle_pitch_deg: float = 0.0  # approach handles tilted this much downward (wrist range)
+
+
+EMBODIMENTS = {"franka": Embodiment("franka", handle_pitch_deg=60.0),
+               "hand": Embodiment("hand", checks_reach=False, handle_pitch_deg=20.0)}
+
+
+# --- script context ---------------------------------------------------------------------
+@dataclass
+class ScriptContext:
+    world: Any  # runtime.world.World (privileged)
+    robot: Any  # runtime.interface.RobotInterface
+    emb: Embodiment
+    steps: list[Step]
+    held: str | None = None
+    T_ee_obj: np.ndarray | None = None  # held object's base frame in the TCP frame at grasp time
+    grasp_style: str | None = None
+    events: list[str] = field(default_factory=list)
+
+    @property
+    def cid(self) -> int:
+        return self.world.cid
+
+    def next_use(self, i: int, oid: str) -> Step | None:
+        """The first step after i that uses `oid` (as tool or target)."""
+        for s in self.steps[i + 1:]:
+            if oid in (s.tool, s.target):
+                return s
+        return None
+
+
+# --- commands -------------------------------------------------------------------------------
+class Command:
+    def start(self, sc: ScriptContext) -> None: ...
+
+    def done(self, sc: ScriptContext) -> bool:
+        return True
+
+
+class Move(Command):
+    """Move the TCP to T (world). `blend`: done once the commanded pose is within blend metres
+    (for via points); `timeout`: give up waiting after that many seconds (contact moves)."""
+
+    def __init__(self, T: np.ndarray, speed: float = 1.0, tol: float = 0.006, blend: float | None = None,
+                 timeout: float = 8.0, check: bool = True) -> None:
+        self.T, self.speed, self.tol, self.blend, self.timeout, self.check = T, speed, tol, blend, timeout, check
+
+    def start(self, sc: ScriptContext) -> None:
+        self.t0 = sc.robot.sim_time
+        c = sc.world.controller
+        c.set_speed(self.speed * sc.emb.speed)
+        if self.check and sc.emb.checks_reach and not reachable(sc, self.T):
+            # pybullet's IK misses some reachable poses from far seeds; the controller tracks
+            # incrementally from the current joints, so go anyway and let the op's check judge.
+            sc.events.append(f"IK pre-check failed at {np.round(self.T[:3, 3], 3).tolist()}")
+        c.set_target(self.T, check=False)
+
+    def done(self, sc: ScriptContext) -> bool:
+        c = sc.world.controller
+        if self.blend is not None:
+            C = c.commanded()
+            if np.linalg.norm(C[:3, 3] - self.T[:3, 3]) < self.blend and rot_dist(C, self.T) < 0.1:
+                return True
+        if c.done and c.tracking_error_m() < self.tol:
+            return True
+        return sc.robot.sim_time - self.t0 > self.timeout
+
+
+class Gripper(Command):
+    def __init__(self, width: float, wait: float = 0.5) -> None:
+        self.width, self.wait = width, wait
+
+    def start(self, sc: ScriptContext) -> None:
+        self.t0 = sc.robot.sim_time
+        sc.robot.set_gripper(self.width)
+
+    def done(self, sc: ScriptContext) -> bool:
+        return sc.robot.sim_time - self.t0 >= self.wait
+
+
+class Wait(Command):
+    def __init__(self, seconds: float) -> None:
+        self.seconds = seconds
+
+    def start(self, sc: ScriptContext) -> None:
+        self.t0 = sc.robot.sim_time
+
+    def done(self, sc: ScriptContext) -> bool:
+        return sc.robot.sim_time - self.t0 >= self.seconds
+
+
+Script = Generator[Command, None, None]
+
+
+class ScriptBehaviour(py_trees.behaviour.Behaviour):
+    """Runs one op script: initialise starts it, update polls the current command."""
+
+    def __init__(self, name: str, sc: ScriptContext, fn: Callable[[ScriptContext, Step, int], Script],
+                 step: Step, index: int) -> None:
+        super().__init__(name=name)
+        self.sc, self.fn, self.step_spec, self.index = sc, fn, step, index
+        self.gen: Iterator[Command] | None = None
+        self.cmd: Command | None = None
+
+    def initialise(self) -> None:
+        self.gen = self.fn(self.sc, self.step_spec, self.index)
+        self.cmd = None
+        self.result: Status | None = None
+        self._advance()
+
+    def _advance(self) -> None:
+        try:
+            self.cmd = next(self.gen)
+            self.cmd.start(self.sc)
+            self.feedback_message = type(self.cmd).__name__
+        except StopIteration:
+            self.result = Status.SUCCESS
+        except (ScriptFailure, Unreachable) as e:
+            self.feedback_message = str(e)
+            self.result = Status.FAILURE
+
+    def update(self) -> Status:
+        if self.result is not None:
+            return self.result
+        try:
+            while self.result is None and self.cmd is not None and self.cmd.done(self.sc):
+                self._advance()
+        except Exception as e:  # noqa: BLE001 - a crashing script fails its step, never the tree
+            self.feedback_message = f"{type(e).__name__}: {e}"
+            return Status.FAILURE
+        return self.result or Status.RUNNING
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID:
+            self.sc.world.controller.hold()
+
+
+# --- geometry ----------------------------------------------------------------------------------
+def rot_dist(A: np.ndarray, B: np.ndarray) -> float:
+    return float(Rotation.from_matrix(A[:3, :3].T @ B[:3, :3]).magnitude())
+
+
+def frame(pos, z_axis, y_axis) -> np.ndarray:
+    """TCP pose from the approach (z) and closing (y) axes; y is orthogonalised against z."""
+    z = np.asarray(z_axis, float)
+    z /= np.linalg.norm(z)
+    y = np.asarray(y_axis, float)
+    y = y - (y @ z) * z
+    y /= np.linalg.norm(y)
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = np.cross(y, z), y, z, pos
+    return T
+
+
+def top_down(pos, closing_yaw: float) -> np.ndarray:
+    return frame(pos, (0, 0, -1), (np.cos(closing_yaw), np.sin(closing_yaw), 0))
+
+
+def flip(T: np.ndarray) -> np.ndarray:
+    """The same grasp turned 180° about the approach axis (a parallel gripper is symmetric)."""
+    F = np.diag([-1.0, -1.0, 1.0, 1.0])
+    return T @ F
+
+
+def offset(T: np.ndarray, back: float) -> np.ndarray:
+    """T moved `back` metres against its approach axis."""
+    out = T.copy()
+    out[:3, 3] = T[:3, 3] - back * T[:3, 2]
+    return out
+
+
+def translated(T: np.ndarray, d) -> np.ndarray:
+    out = T.copy()
+    out[:3, 3] = T[:3, 3] + np.asarray(d, float)
+    return out
+
+
+def rotate_about(T: np.ndarray, axis, angle: float, point) -> np.ndarray:
+    R = Rotation.from_rotvec(np.asarray(axis, float) / np.linalg.norm(axis) * angle).as_matrix()
+    out = np.eye(4)
+    out[:3, :3] = R @ T[:3, :3]
+    out[:3, 3] = R @ (T[:3, 3] - np.asarray(point)) + np.asarray(point)
+    return out
+
+
+def _ik_ok(res) -> bool:
+    return res.within_limits and res.pos_err_m < 4e-3 and res.rot_err_rad < 0.03
+
+
+def reachable(sc: ScriptContext, T: np.ndarray) -> bool:
+    """IK finds T from the current joints, or from one of a few typical arm configurations."""
+    from runtime.robot import HOME_Q
+
+    robot = sc.world.robot
+    seeds = [None, HOME_Q, HOME_Q + np.array([0, 0.6, 0, 0.8, 0, -0.2, 0]),
+             HOME_Q + np.array([0, 0.3, 0, 0.3, 0, 0.8, 0])]
+    return any(_ik_ok(robot.ik(T, q_seed=s, iters=8)) for s in seeds)
+
+
+def choose_flip(sc: ScriptContext, T: np.ndarray, also: list[np.ndarray] | None = None) -> np.ndarray:
+    """Of T and its 180° flip, the one the embodiment reaches best (Franka: IK closest to the
+    home wrist; hand: closest to the current orientation). `also` are poses that must stay
+    reachable with the same flip (e.g. the end of a door arc)."""
+    cands = [T, flip(T)]
+    if not sc.emb.checks_reach:
+        cur = sc.robot.commanded_tcp()
+        return min(cands, key=lambda c: rot_dist(c, cur))
+    from runtime.robot import HOME_Q
+
+    robot = sc.world.robot
+    best, best_cost = None, np.inf
+    for k, c in enumerate(cands):
+        res = robot.ik(c, q_seed=HOME_Q, iters=8)
+        cost = abs(res.q[6] - HOME_Q[6]) + (0.0 if reachable(sc, c) else 100.0)
+        for extra in also or []:
+            if not reachable(sc, extra if k == 0 else flip(extra)):
+                cost += 50.0
+        if cost < best_cost:
+            best, best_cost = c, cost
+    return best
+
+
+def base_frame(sc: ScriptContext, oid: str) -> np.ndarray:
+    b = sc.world.objects[oid]
+    return link_frame(b.body, -1, sc.cid)
+
+
+def aabb(sc: ScriptContext, oid: str) -> tuple[np.ndarray, np.ndarray]:
+    return sc.world.object_aabb(oid)
+
+
+def centre_xy(sc: ScriptContext, oid: str) -> np.ndarray:
+    lo, hi = aabb(sc, oid)
+    return (lo[:2] + hi[:2]) / 2
+
+
+def part(sc: ScriptContext, oid: str, name: str) -> np.ndarray:
+    return part_frame(sc.world, oid, name)
+
+
+def held_object_pose(sc: ScriptContext) -> np.ndarray:
+    return base_frame(sc, sc.held)
+
+
+def tcp_for_object(sc: ScriptContext, T_obj_goal: np.ndarray) -> np.ndarray:
+    """TCP pose that puts the held object's base frame at T_obj_goal (rigid grasp)."""
+    T_ee_obj = np.linalg.inv(sc.robot.tcp()) @ held_object_pose(sc)  # current, slip-corrected
+    return T_obj_goal @ np.linalg.inv(T_ee_obj)
+
+
+def require_held(sc: ScriptContext, oid: str) -> None:
+    if sc.held != oid:
+        raise ScriptFailure(f"`{oid}` is not in the hand (holding {sc.held or 'nothing'})")
+    if not sc.world.in_gripper(oid):
+        raise ScriptFailure(f"grasp of `{oid}` was lost")
+
+
+def home_yaw() -> float:
+    return -np.pi / 2  # the Franka's home closing axis points along −y

@@ -1,0 +1,63 @@
+"""cut: bring the held knife's blade over the fruit, blade plane through its centre
+(across a banana), and saw down through it to the table, then lift."""
+from __future__ import annotations
+
+import numpy as np
+
+from runtime.scripted.core import Move, ScriptContext, ScriptFailure, aabb, base_frame, centre_xy, require_held
+from runtime.shapes import link_frame
+from runtime.spec import Step
+
+
+def _rz(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+
+def script(sc: ScriptContext, step: Step, i: int):
+    knife, fruit = step.tool, step.target
+    require_held(sc, knife)
+    kb, fb = sc.world.objects[knife], sc.world.objects[fruit]
+    bl = kb.state["blade_length"]
+    flo, fhi = aabb(sc, fruit)
+    c = centre_xy(sc, fruit)
+    # Lift the knife clear of the fruit first.
+    T = sc.robot.commanded_tcp()
+    Bl = link_frame(kb.body, kb.state["blade_link"], sc.cid)
+    lift = max(fhi[2] + 0.06 - Bl[2, 3], 0.04)
+    T[2, 3] += lift
+    yield Move(T, speed=0.5)
+    # Blade frame relative to the TCP (rigid grasp).
+    Bl = link_frame(kb.body, kb.state["blade_link"], sc.cid)
+    T_ee_bl = np.linalg.inv(sc.robot.tcp()) @ Bl
+    yaw_now = np.arctan2(Bl[1, 0], Bl[0, 0])
+    if fb.state.get("shape") == "banana":  # cut across: the blade runs perpendicular to the banana
+        F = base_frame(sc, fruit)
+        ax = np.arctan2(F[1, 0], F[0, 0]) + np.pi / 2
+        cands = [ax, ax + np.pi]
+        yaw = min(cands, key=lambda a: abs((a - yaw_now + np.pi) % (2 * np.pi) - np.pi))
+    else:
+        yaw = yaw_now
+    R_bl = _rz(yaw - yaw_now) @ Bl[:3, :3]
+    x_along = R_bl[:, 0]
+    pivot = 0.55 * bl
+
+    def tcp_for(edge_z: float, shift: float = 0.0) -> np.ndarray:
+        G = np.eye(4)
+        G[:3, :3] = R_bl
+        G[:3, 3] = np.array([c[0], c[1], edge_z]) - x_along * (pivot + shift)
+        return G @ np.linalg.inv(T_ee_bl)
+
+    top = fhi[2]
+    yield Move(tcp_for(top + 0.05), speed=0.5)
+    yield Move(tcp_for(top + 0.015), speed=0.3)
+    table = 0.003
+    zs = np.linspace(top + 0.015, table, 7)[1:]
+    for k, z in enumerate(zs):
+        yield Move(tcp_for(z, 0.012 if k % 2 == 0 else -0.012), speed=0.2, tol=0.01, timeout=2.0)
+    yield Move(tcp_for(table, 0.0), speed=0.2, tol=0.02, timeout=1.5)
+    T = sc.robot.commanded_tcp()
+    T[2, 3] += 0.08
+    yield Move(T, speed=0.4, tol=0.02)
+    if not fb.state.get("cut"):
+        raise ScriptFailure(f"`{fruit}` was not cut (blade passed {fb.state.get('depth', 0):.0%} of it)")

@@ -1,0 +1,88 @@
+"""hang_on: thread the held mug's handle ring over the hook's peg and let it hang.
+
+The mug is turned about the vertical so the ring's hole axis lies along the peg,
+brought past the peg's tip (above the stopper), slid toward the post, lowered
+until the ring's top bar rests on the peg, then swung about the peg into its
+hanging pose (so it does not swing when let go), released, and the hand backs off.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from runtime.scripted.core import (Gripper, Move, ScriptContext, ScriptFailure, Wait, aabb, offset, part,
+                                   require_held, rotate_about, translated)
+from runtime.spec import Step
+
+
+def _rz(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    R = np.eye(4)
+    R[:2, :2] = [[c, -s], [s, c]]
+    return R
+
+
+def _wrap(a: float) -> float:
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+def script(sc: ScriptContext, step: Step, i: int):
+    mug, hook = step.tool, step.target
+    require_held(sc, mug)
+    mb, hb = sc.world.objects[mug], sc.world.objects[hook]
+    P = part(sc, hook, "peg")
+    e = P[:3, :3] @ np.asarray(hb.state["peg_dir_local"], float)  # from the post toward the tip
+    L = hb.state["peg_length"]
+    tip = P[:3, 3] + e * L
+    peg_top = hb.state["peg_half"]
+    # Lift well above the peg.
+    lo, _ = aabb(sc, mug)
+    Hh = part(sc, mug, "handle")
+    hole = (Hh @ np.array([*mb.state["hole_local"], 1.0]))[:3]
+    lift = max(P[2, 3] + 0.06 - hole[2], 0.03)
+    yield Move(translated(sc.robot.commanded_tcp(), (0, 0, lift)), speed=0.5)
+    # Turn so the handle points across the peg (hole axis along the peg).
+    Hh = part(sc, mug, "handle")
+    hdir = Hh[:3, 0]
+    want = [np.cross([0, 0, 1.0], e), -np.cross([0, 0, 1.0], e)]
+    angs = [_wrap(np.arctan2(w[1], w[0]) - np.arctan2(hdir[1], hdir[0])) for w in want]
+    k = int(np.argmin(np.abs(angs)))
+    T_now = sc.robot.commanded_tcp()
+    hole = (Hh @ np.array([*mb.state["hole_local"], 1.0]))[:3]
+    T_ee_hole = np.linalg.inv(sc.robot.tcp()) @ np.r_[hole, 1.0]
+
+    def tcp_for(hole_goal: np.ndarray) -> np.ndarray:
+        T = T_now.copy()
+        T[:3, :3] = _rz(angs[k])[:3, :3] @ T_now[:3, :3]
+        T[:3, 3] = hole_goal - T[:3, :3] @ T_ee_hole[:3]
+        return T
+
+    hh = mb.state["hole_half"][1]
+    # Threading height: the ring's top bar clears the tip stopper, its bottom bar the peg.
+    z_in = P[2, 3] + (hb.state["stopper_h"] - peg_top) / 2
+    beyond = tip + e * 0.04
+    yield Move(tcp_for(np.array([beyond[0], beyond[1], z_in + 0.05])), speed=0.6)
+    yield Move(tcp_for(np.array([beyond[0], beyond[1], z_in])), speed=0.4)
+    on = tip - e * min(0.04, 0.4 * L)
+    yield Move(tcp_for(np.array([on[0], on[1], z_in])), speed=0.15, tol=0.008, timeout=5.0)
+    rest = P[2, 3] + peg_top - hh - 0.003  # the hole's top bar presses on the peg
+    yield Move(tcp_for(np.array([on[0], on[1], rest])), speed=0.1, tol=1.0, timeout=3.0)
+    require_held(sc, mug)
+    # Swing about the peg into the hanging pose: centre of mass straight below the contact.
+    import pybullet as pb
+
+    com = np.asarray(pb.getBasePositionAndOrientation(mb.body, physicsClientId=sc.cid)[0])
+    contact = np.array([on[0], on[1], P[2, 3] + peg_top])
+    v = com - contact
+    v -= (v @ e) * e
+    ang = np.arctan2(np.cross(v, [0, 0, -1.0]) @ e, v @ np.array([0, 0, -1.0]))
+    T0 = sc.robot.commanded_tcp()
+    n = max(1, int(abs(ang) / np.radians(8)))
+    for j in range(1, n + 1):
+        yield Move(rotate_about(T0, e, ang * j / n, contact), speed=0.25, blend=None if j == n else 0.01,
+                   tol=0.02, timeout=3.0)
+    yield Gripper(sc.emb.max_width_m, 0.5)
+    sc.held = None
+    yield Move(offset(sc.robot.commanded_tcp(), 0.08), speed=0.4, tol=0.03, check=False)
+    yield Wait(0.5)
+    if sc.world.contacts(mug, hb.body, hb.parts["peg"]) == 0:
+        raise ScriptFailure(f"`{mug}` is not on the peg of `{hook}`")

@@ -1,0 +1,15 @@
+"""pickup: lift the held target straight up by `height_m`."""
+from __future__ import annotations
+
+from runtime.scripted.core import Move, ScriptContext, ScriptFailure, aabb, require_held, translated
+from runtime.spec import Step
+
+
+def script(sc: ScriptContext, step: Step, i: int):
+    require_held(sc, step.target)
+    height = float(step.params.get("height_m", 0.15))
+    z0 = aabb(sc, step.target)[0][2]
+    yield Move(translated(sc.robot.commanded_tcp(), (0, 0, height)), speed=0.5)
+    require_held(sc, step.target)
+    if aabb(sc, step.target)[0][2] - z0 < 0.8 * height:
+        raise ScriptFailure(f"`{step.target}` did not come up with the hand")

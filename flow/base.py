@@ -25,6 +25,17 @@ CLIP_S = 1.5
 DT_S = CLIP_S / (HORIZON - 1)
 
 
+HAND = "hand"  # the executor of single-object ops: a human hand in demos, the gripper at run time
+
+
+def task_text(op: str, tool: str, target: str) -> str:
+    """The textual template the model reads, at training and at run time alike.
+
+    e.g. `pour: tool = red cup, target = yellow bowl`; `pickup: tool = hand, target = red cup`.
+    """
+    return f"{op.replace('_', ' ')}: tool = {tool}, target = {target}"
+
+
 @dataclass
 class FlowQuery:
     scene: np.ndarray  # (Ns, 6)

@@ -29,8 +29,10 @@ def _seq(name: str, children: list[py_trees.behaviour.Behaviour]) -> py_trees.co
 
 
 def _instruction(step: Step, ctx: SkillContext) -> str:
-    tool = f" {ctx.text(step.tool)} onto/into" if step.tool else ""
-    return f"{step.op}{tool} the {ctx.text(step.target)}".replace("_", " ")
+    """The flow model's text: the same template the data engine annotates demonstrations with."""
+    from flow.base import HAND, task_text
+
+    return task_text(step.op, ctx.text(step.tool) if step.tool else HAND, ctx.text(step.target))
 
 
 @register_factory("grasp")

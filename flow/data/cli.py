@@ -1,0 +1,174 @@
+"""`bridgeact data {record, build, check, show}` (dispatched from runtime/cli.py's EXTERNAL table).
+
+Exit codes: 0 ok, 1 nothing produced / check failed, 2 bad input (one paragraph on stderr).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import fields
+from pathlib import Path
+from typing import Sequence
+
+ALL_OPS = ("open", "close", "pickup", "place", "push", "pull", "pour", "press", "hang_on", "cut")
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="bridgeact data", description="Data engine: demonstration videos → "
+                                 "role-conditioned 3D point-flow training set (BridgeACT §III-A).")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("record", help="record simulated hand demonstrations as RGB-D episodes")
+    r.add_argument("--ops", default="pickup,place", help=f"comma list or `all` ({', '.join(ALL_OPS)})")
+    r.add_argument("--episodes", type=int, default=1, help="successful demonstrations per op")
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--out", required=True, help="folder for the episode folders")
+    r.add_argument("--camera", default="both", choices=("static", "ego", "both"))
+    r.add_argument("--fps", type=int, default=10, help="10 or 20")
+    r.add_argument("--width", type=int, default=320)
+    r.add_argument("--height", type=int, default=240)
+    r.add_argument("--fov", type=float, default=45.0, help="vertical field of view, degrees")
+    r.add_argument("--instances", type=int, default=16, help="object instances per type (split 70/10/20)")
+    r.add_argument("--png", action="store_true", help="lossless PNG colour frames (default JPEG q95)")
+    r.add_argument("--no-gt", action="store_true", help="omit the privileged gt/ folder")
+    r.add_argument("--depth-noise-mm", type=float, default=0.0)
+    r.add_argument("--max-time", type=float, default=None, help="cap each demonstration's sim time (s)")
+    r.add_argument("--keep-failed", action="store_true")
+    r.add_argument("--jobs", type=int, default=1)
+    r.add_argument("--scenarios", default=None, help="scenario folder (default: the repo's scenarios/)")
+    r.add_argument("--quiet", action="store_true")
+    b = sub.add_parser("build", help="episodes → dataset shards + manifest.json")
+    b.add_argument("episodes", help="an episode folder or a folder of them")
+    b.add_argument("--out", required=True)
+    b.add_argument("--jobs", type=int, default=1)
+    _cfg_args(b)
+    c = sub.add_parser("check", help="built flow vs simulator ground truth")
+    c.add_argument("episodes")
+    c.add_argument("--json", default=None, help="write the result here")
+    c.add_argument("--jobs", type=int, default=1)
+    c.add_argument("--max-median-mm", type=float, default=5.0)
+    c.add_argument("--max-p90-mm", type=float, default=15.0)
+    _cfg_args(c)
+    s = sub.add_parser("show", help="draw one sample (DATASET[:INDEX]) to a PNG")
+    s.add_argument("sample", help="dataset folder, optionally :INDEX (global index)")
+    s.add_argument("--index", type=int, default=None)
+    s.add_argument("--split", default=None, help="index within this split")
+    s.add_argument("--out", required=True)
+    return ap
+
+
+def _cfg_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="BuildConfig override, e.g. --set n_scene=4096 --set min_motion_m=0")
+    p.add_argument("--n-scene", type=int, default=None)
+    p.add_argument("--n-tool", type=int, default=None)
+    p.add_argument("--n-target", type=int, default=None)
+
+
+def _config(args: argparse.Namespace):
+    from flow.data.build import BuildConfig
+
+    kw = {}
+    types = {f.name: f.type for f in fields(BuildConfig)}
+    for item in args.set:
+        if "=" not in item:
+            raise ValueError(f"--set {item!r}: write KEY=VALUE")
+        k, v = item.split("=", 1)
+        if k not in types or k == "extra":
+            raise ValueError(f"--set: `{k}` is not a build setting; known: {', '.join(t for t in types if t != 'extra')}")
+        t = types[k]
+        kw[k] = v if t in ("str", str) else int(v) if t in ("int", int) else float(v)
+    for k in ("n_scene", "n_tool", "n_target"):
+        if getattr(args, k) is not None:
+            kw[k] = getattr(args, k)
+    return BuildConfig(**kw)
+
+
+def _record(args: argparse.Namespace) -> int:
+    from runtime.record import SCENARIO_DIR, RecordOptions, demonstrator, record
+
+    ops = list(ALL_OPS) if args.ops == "all" else [o.strip() for o in args.ops.split(",") if o.strip()]
+    bad = [o for o in ops if o not in ALL_OPS]
+    if bad:
+        raise ValueError(f"--ops: unknown op {', '.join(bad)}; use {', '.join(ALL_OPS)} or `all`")
+    if args.episodes < 1 or args.jobs < 1:
+        raise ValueError("--episodes and --jobs must be ≥ 1")
+    cams = ("static", "ego") if args.camera == "both" else (args.camera,)
+    opts = RecordOptions(out=args.out, cameras=cams, fps=args.fps, width=args.width, height=args.height,
+                         fov_deg=args.fov, n_instances=args.instances, rgb_ext=".png" if args.png else ".jpg",
+                         keep_failed=args.keep_failed, with_gt=not args.no_gt, depth_noise_mm=args.depth_noise_mm,
+                         max_time_s=args.max_time)
+    pol = demonstrator()
+    if not args.quiet:
+        print(f"demonstrator: policy={pol[0]} embodiment={pol[1]}", file=sys.stderr)
+    s = record(ops, args.episodes, args.seed, opts, jobs=args.jobs,
+               scenario_dir=args.scenarios or SCENARIO_DIR, progress=not args.quiet)
+    print(json.dumps({k: s[k] for k in ("attempted", "succeeded", "episodes_written", "wall_s", "wall_per_demo_s")}))
+    return 0 if s["episodes_written"] else 1
+
+
+def _build(args: argparse.Namespace) -> int:
+    from flow.data.build import build_dataset
+
+    s = build_dataset(args.episodes, args.out, _config(args), jobs=args.jobs, progress=not args.quiet)
+    print(json.dumps({k: s[k] for k in ("n", "episodes", "ops", "cameras", "split", "wall_s", "wall_per_episode_s",
+                                        "dropped")}))
+    for e in s["errors"][:5]:
+        print(f"warning: {e['episode']}: {e['error']}", file=sys.stderr)
+    return 0 if s["n"] else 1
+
+
+def _check(args: argparse.Namespace) -> int:
+    from flow.data.check import check
+
+    t = time.perf_counter()
+    r = check(args.episodes, _config(args), jobs=args.jobs, progress=not args.quiet)
+    r["wall_s"] = round(time.perf_counter() - t, 1)
+    text = json.dumps(r, indent=1)
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(text)
+    print(json.dumps({"flow_error_mm": r["flow_error_mm"], "clips": r["clips"],
+                      "per_camera": {k: v["flow_error_mm"] for k, v in r["per_camera"].items()}}))
+    if not r["clips"]:
+        print("no clips with ground truth (episodes recorded with --no-gt?)", file=sys.stderr)
+        return 1
+    ok = all(v["clips"] == 0 or (v["flow_error_mm"]["median"] <= args.max_median_mm
+                                 and v["flow_error_mm"]["p90"] <= args.max_p90_mm)
+             for v in [r, *r["per_camera"].values()])
+    return 0 if ok else 1
+
+
+def _show(args: argparse.Namespace) -> int:
+    import cv2
+
+    from flow.data.show import load_sample, render_sample
+
+    path, index = args.sample, args.index
+    if index is None and ":" in path and not Path(path).exists():
+        path, idx = path.rsplit(":", 1)
+        index = int(idx)
+    smp = load_sample(path, index or 0, args.split)
+    img = render_sample(smp)
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    if not cv2.imwrite(args.out, img):
+        raise ValueError(f"--out {args.out}: could not write the image (use a .png path)")
+    print(json.dumps({"out": args.out, "text": smp.get("text"), "episode": smp.get("episode")}))
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _parser().parse_args(list(argv) if argv is not None else None)
+    from flow.data.format import EpisodeError
+
+    try:
+        return {"record": _record, "build": _build, "check": _check, "show": _show}[args.cmd](args)
+    except (ValueError, EpisodeError, FileNotFoundError, IndexError) as e:
+        print(f"bridgeact data {args.cmd}: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

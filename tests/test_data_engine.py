@@ -1,0 +1,120 @@
+"""Data engine (issue 4): record → build → check → show round trip on one tiny demonstration."""
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from flow.data.build import BuildConfig, build_dataset, build_episode
+from flow.data.check import check
+from flow.data.format import Episode, EpisodeError, list_episodes
+from flow.data.lift import apply_models, multi_rigid
+
+
+@pytest.fixture(scope="module")
+def episodes(tmp_path_factory):
+    from runtime.record import RecordOptions, record
+
+    out = tmp_path_factory.mktemp("episodes")
+    opts = RecordOptions(out=str(out), max_time_s=12.0)
+    s = record(["pickup"], 1, seed=3, opts=opts, progress=False)
+    assert s["succeeded"] == 1, s["demos"]
+    return out
+
+
+def test_episode_format(episodes):
+    paths = list_episodes(episodes)
+    assert sorted(p.name.rsplit("_", 1)[1] for p in paths) == ["ego", "static"]
+    for p in paths:
+        ep = Episode.open(p)
+        assert ep.fps >= 10 and ep.n_frames >= 30
+        assert ep.rgb(0).shape == (240, 320, 3) and ep.rgb(0).dtype == np.uint8
+        d = ep.depth(0)
+        assert d.dtype == np.float32 and 0.2 < np.median(d[d > 0]) < 3.0
+        assert ep.poses is not None and ep.poses.shape == (ep.n_frames, 4, 4)
+        m = ep.meta
+        assert m["op"] == "pickup" and m["tool"]["id"] == "hand" and m["split"] in ("train", "val", "test")
+        assert m["instruction"].startswith("pickup: tool = hand, target = ")
+        roles = {v["role"] for v in m["instances"].values()}
+        assert {"target", "hand"} <= roles
+        tgt = ep.role_ids("target")[0]
+        assert (ep.mask(0) == tgt).sum() > 20
+        assert ep.has_gt and ep.gt_poses()["part_pose"].shape[0] == ep.n_frames
+    poses = [Episode.open(p).poses for p in paths]
+    moving = [float(np.abs(P[-1] - P[0]).max()) for P in poses]
+    assert min(moving) == 0.0 and max(moving) > 0.005  # static camera still, ego camera moves
+
+
+def test_build_check_show(episodes, tmp_path):
+    from flow.dataset import FlowDataset
+
+    cfg = BuildConfig()
+    summary = build_dataset(episodes, tmp_path / "ds", cfg, jobs=1, progress=False)
+    assert summary["n"] >= 4 and set(summary["cameras"]) <= {"static", "ego"}
+    man = json.loads((tmp_path / "ds" / "manifest.json").read_text())
+    assert man["n"] == summary["n"] and sum(len(v) for v in man["split"].values()) == man["n"]
+    ds = FlowDataset(str(tmp_path / "ds"), split=None)
+    s = ds[0]
+    assert s["scene"].shape == (2048, 6) and s["tool"].shape == (96, 3) and s["target"].shape == (32, 3)
+    assert s["flow"].shape == (128, 4, 3)
+    np.testing.assert_allclose(s["flow"][:, 0], np.concatenate([s["tool"], s["target"]]), atol=1e-6)
+    assert s["text"].startswith("pickup: tool = hand") and s["object_instance"].split("_")[0] in ("block", "cup", "mug")
+
+    r = check(episodes, cfg, progress=False)
+    assert r["clips"] == summary["n"]
+    for cam, v in r["per_camera"].items():
+        if not v["clips"]:
+            continue  # e.g. the hand hides the object from this head pose for the whole lift
+        assert v["flow_error_mm"]["median"] <= 5.0, (cam, v)
+        assert v["flow_error_mm"]["p90"] <= 15.0, (cam, v)
+
+    from flow.data.cli import main
+
+    png = tmp_path / "sample.png"
+    assert main(["show", f"{tmp_path / 'ds'}:0", "--out", str(png)]) == 0
+    assert png.stat().st_size > 5000
+
+
+def test_user_recording_without_poses_or_gt(episodes, tmp_path):
+    """A user's recording: no camera poses, no gt/ — poses come from background tracks."""
+    src = next(p for p in list_episodes(episodes) if p.name.endswith("_static"))
+    dst = tmp_path / "mine"
+    shutil.copytree(src, dst, ignore=shutil.ignore_patterns("gt"))
+    cams = json.loads((dst / "cameras.json").read_text())
+    cams["T_world_cam"] = None
+    (dst / "cameras.json").write_text(json.dumps(cams))
+    samples, st = build_episode(dst, BuildConfig())
+    assert samples, st
+    assert not Episode.open(dst).has_gt
+
+
+def test_multi_rigid_rejects_drifting_cluster():
+    rng = np.random.default_rng(0)
+    P0 = rng.uniform(-0.03, 0.03, (200, 3))
+    a = 0.2
+    R = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+    P = np.stack([P0, P0 @ R.T + [0.02, 0, 0.01], P0 @ R.T + [0.04, 0, 0.03]])
+    P[:, :40] = P0[None, :40] + np.array([[0, 0, 0], [0, 0, -0.02], [0, 0, -0.04]])[:, None]  # drift (20 %)
+    P += rng.normal(0, 0.0008, P.shape)
+    models = multi_rigid(P, rng, min_frac=0.3)
+    assert len(models) == 1 and models[0][2][40:].mean() > 0.95 and not models[0][2][:40].any()
+    flow, _, _ = apply_models(P0[:40], P[0], models)  # queries in the drifting area follow the body
+    np.testing.assert_allclose(flow[:, 2], P0[:40] @ R.T + [0.04, 0, 0.03], atol=0.002)
+
+
+def test_config_and_format_validation(tmp_path):
+    with pytest.raises(ValueError):
+        BuildConfig(n_tool=0)
+    with pytest.raises(ValueError):
+        BuildConfig(tracker="nope")
+    (tmp_path / "ep").mkdir()
+    (tmp_path / "ep" / "meta.json").write_text(json.dumps({"episode": "x", "op": "pickup", "fps": 10}))
+    (tmp_path / "ep" / "cameras.json").write_text(json.dumps({"K": np.eye(3).tolist()}))
+    with pytest.raises(EpisodeError):
+        Episode.open(tmp_path / "ep")
+    from flow.data.cli import main
+
+    assert main(["record", "--ops", "fly", "--out", str(tmp_path / "x")]) == 2
+    assert main(["build", str(tmp_path / "empty_nonexistent"), "--out", str(tmp_path / "d")]) == 2

@@ -58,14 +58,19 @@ def _common(p: argparse.ArgumentParser, planner_help: str) -> None:
     p.add_argument("--flow", default="keypoint", help=f"flow predictor: {', '.join(FLOWS)} or a diffusion "
                    "checkpoint path (*.safetensors) (default keypoint)")
     p.add_argument("--policy", default="affordance", help=f"policy: {', '.join(_policies())} (default affordance)")
+    p.add_argument("--embodiment", default="franka", choices=EMBODIMENTS,
+                   help="scripted policy: franka (default) or hand (floating two-finger hand)")
     p.add_argument("--renderer", default="auto", choices=("auto", "egl", "tiny"), help="camera renderer")
     p.add_argument("--rerun", metavar="OUT.rrd", default=None, help="write a Rerun recording")
     p.add_argument("--json", metavar="OUT.json", default=None, help="write the result JSON")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    planner_help = ("instruction → plan model: smollm2 (embedded, offline; default), rules, "
-                    "hf:<local path>, openai:<model> (OPENAI_BASE_URL / OPENAI_API_KEY)")
+    from agent.api import DEFAULT_PLANNER, planner_names  # light: no torch until a model plans
+
+    planner_help = (f"instruction → plan model: {', '.join(planner_names())} (default {DEFAULT_PLANNER}: "
+                    "SmolLM2-135M + LoRA + MiniLM op head, offline; openai:<model> reads OPENAI_BASE_URL / "
+                    "OPENAI_API_KEY)")
     ap = argparse.ArgumentParser(prog="bridgeact", description="Natural-language commands → traceable Franka "
                                  "motion from affordances learned on human demonstrations (BridgeACT).")
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -87,6 +92,8 @@ def build_parser() -> argparse.ArgumentParser:
     for a, d, h in (("--grounder", "rgbd", "grounder"), ("--flow", "keypoint", "flow predictor"),
                     ("--policy", "affordance", "policy")):
         p.add_argument(a, default=d, help=h)
+    p.add_argument("--embodiment", default="franka", choices=EMBODIMENTS,
+                   help="scripted policy: franka (default) or hand (floating two-finger hand)")
     p.add_argument("--planner", default=None, help=planner_help)
     p.add_argument("--json", metavar="OUT.json", default=None)
     p = sub.add_parser("trace", help="draw a Rerun recording's behaviour-tree timeline as a PNG")
@@ -99,6 +106,9 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+EMBODIMENTS = ("franka", "hand")
+
+
 def _check_names(args: argparse.Namespace) -> None:
     for attr, known in (("grounder", GROUNDERS), ("flow", FLOWS), ("policy", _policies())):
         v = getattr(args, attr, None)
@@ -108,6 +118,9 @@ def _check_names(args: argparse.Namespace) -> None:
             continue
         if v is not None and v not in known:
             raise BadInput(f"--{attr}: `{v}` is not a known {attr}. Use one of: {', '.join(known)}.")
+    if getattr(args, "embodiment", "franka") != "franka" and getattr(args, "policy", None) != "scripted":
+        raise BadInput(f"--embodiment {args.embodiment}: only the scripted policy drives other embodiments; "
+                       "add --policy scripted.")
 
 
 def _load(path: str, seed: int | None):
@@ -167,7 +180,7 @@ def cmd_run(args: argparse.Namespace, instruction: str | None = None) -> int:
         print(json.dumps(plan_to_dict(steps, instruction)))
     opts = RunOptions(seed=scn.seed, policy=args.policy, grounder=args.grounder, flow=args.flow,
                       rerun=args.rerun, renderer=args.renderer, show_tree=instruction is not None,
-                      announce=True)
+                      announce=True, embodiment=args.embodiment)
     r = run_steps(scn, steps, opts)
     _write_json(args.json, r)
     _print_result(r)
@@ -196,7 +209,7 @@ def cmd_regress(args: argparse.Namespace) -> int:
         raise BadInput(f"no scenario files (*.yaml) under {' '.join(args.paths)}.")
     scns = [_load(str(f), None) for f in files]
     report = regress(scns, args.seeds, args.jobs, policy=args.policy, grounder=args.grounder,
-                     flow=args.flow, planner=args.planner, resolve=resolve_steps)
+                     flow=args.flow, planner=args.planner, resolve=resolve_steps, embodiment=args.embodiment)
     _write_json(args.json, report)
     print(format_table(report))
     return 0

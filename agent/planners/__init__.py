@@ -17,18 +17,6 @@ def _rules(arg: str) -> Planner:
     return RulesPlanner()
 
 
-def _smollm2(arg: str) -> Planner:
-    from agent.planners.lm import embedded_planner
-
-    return embedded_planner("smollm2")
-
-
-def _smollm2_free(arg: str) -> Planner:
-    from agent.planners.lm import embedded_planner
-
-    return embedded_planner("smollm2", verb_constraints=False)
-
-
 def _hf(arg: str) -> Planner:
     from agent.planners.lm import hf_planner
 
@@ -41,15 +29,45 @@ def _openai(arg: str) -> Planner:
     return OpenAIPlanner(OpenAIConfig(model=arg))
 
 
-register_planner("smollm2", _smollm2, "SmolLM2-135M-Instruct (embedded GGUF), constrained choice")
-register_planner("smollm2-free", _smollm2_free, "same model, no verb-lexicon pruning (ablation)")
-def _smollm2_pmi(arg: str) -> Planner:
-    from agent.planners.lm import embedded_planner
+def _embedded(name: str, **kw):
+    def factory(arg: str) -> Planner:
+        from agent.planners.lm import embedded_planner
 
-    return embedded_planner("smollm2-pmi", calibrate=True)
+        return embedded_planner(name, **kw)
+
+    return factory
 
 
-register_planner("smollm2-pmi", _smollm2_pmi, "smollm2 with PMI-calibrated scores (ablation)")
+def _lora(name: str, **kw):
+    def factory(arg: str) -> Planner:
+        from agent.planners.lm import embedded_planner
+        from agent.planners.lora import WEIGHTS
+
+        return embedded_planner(name, adapter=str(WEIGHTS), **kw)
+
+    return factory
+
+
+# Weights of the op-head prior, tuned on the corpus dev verbs (benchmarks/planner/tune_head.py).
+MIX_WEIGHT = 15.0
+LORA_MIX_WEIGHT = 15.0
+
+register_planner("smollm2", _lora("smollm2", op_head=True, head_weight=LORA_MIX_WEIGHT),
+                 "SmolLM2-135M-Instruct (embedded GGUF) + shipped LoRA adapters + MiniLM op head (default)")
+register_planner("smollm2-lora", _lora("smollm2-lora"),
+                 "SmolLM2 + LoRA adapters alone, no op head (ablation)")
+register_planner("smollm2-mix", _embedded("smollm2-mix", op_head=True, head_weight=MIX_WEIGHT),
+                 "SmolLM2 (no LoRA) + the op head as a soft prior, LM + w·log p_head (ablation)")
+register_planner("smollm2-headpick", _embedded("smollm2-headpick", op_head=True, head_weight=None),
+                 "the op head picks the op, SmolLM2 (no LoRA) only breaks ties (ablation)")
+register_planner("smollm2-nohead", _embedded("smollm2-nohead"),
+                 "SmolLM2 alone chooses among candidates (the previous default; ablation)")
+register_planner("smollm2-pmi", _embedded("smollm2-pmi", calibrate=True),
+                 "smollm2-nohead with PMI-calibrated scores (ablation)")
+register_planner("smollm2-free", _embedded("smollm2", verb_constraints=False),
+                 "SmolLM2 alone, no verb-lexicon pruning (ablation)")
+register_planner("minilm", _embedded("minilm", use_lm=False),
+                 "lexicon + the MiniLM op head alone, no causal LM (ablation)")
 register_planner("rules", _rules, "deterministic lexicon parser (baseline)")
 register_planner("hf", _hf, "hf:<path> — a local transformers causal LM", prefix=True)
 register_planner("openai", _openai, "openai:<model> — OpenAI-compatible endpoint", prefix=True)

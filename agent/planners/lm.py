@@ -12,9 +12,11 @@ import contextlib
 import copy
 import importlib.metadata
 import importlib.util
+import math
 import os
 import shutil
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterator, Sequence
@@ -39,6 +41,15 @@ class LMConfig:
     normalize: str = "sum"  # "sum" | "mean" log-likelihood over the action line
     max_candidates: int = 64
     calibrate: bool = False  # subtract each line's score after a content-free command (PMI)
+    # Op head (agent/planners/ophead.py) for clauses whose verb the lexicon lacks:
+    # score = LM log-likelihood + head_weight * log p_head(op); refuse when
+    # p_head(REFUSE) >= refuse_threshold. head_weight=None: the head alone picks the op
+    # (the LM, if any, only breaks ties between steps of that op).
+    op_head: bool = False
+    head_weight: float | None = 15.0  # tuned on the corpus dev verbs (tune_head.py)
+    refuse_threshold: float = 0.2
+    use_lm: bool = True  # False: no causal LM at all (the `minilm` backend)
+    adapter: str | None = None  # LoRA deltas (agent/planners/lora.py); uses prompt.LORA_PREFIX
 
     def __post_init__(self) -> None:
         if not isinstance(self.path, str) or not self.path:
@@ -189,6 +200,15 @@ def _threads(n: int | None) -> Iterator[None]:
         torch.set_num_threads(old)
 
 
+def unknown_verb(c: P.Clause) -> str:
+    """The clause's first word that is not part of an object mention (its verb, roughly)."""
+    taken = {m.index for m in c.mentions}
+    for i, t in enumerate(c.tokens):
+        if i not in taken and t.isalpha() and t not in P.L.DETERMINERS:
+            return t
+    return c.tokens[0] if c.tokens else "?"
+
+
 def command_text(c: P.Clause) -> str:
     """The clause as the LM sees it: pronouns replaced by the ids they resolve to."""
     toks = list(c.tokens)
@@ -211,12 +231,60 @@ class LMPlanner(ClausePlanner):
     def __post_init__(self) -> None:
         self.name = self.label
         self._scorer: LMScorer | None = None
+        self._head: Any = None
+        self.trace: list[dict[str, Any]] | None = None  # set to [] to record choices
+
+    def head(self) -> Any:
+        if self._head is None:
+            from agent.planners.ophead import OpHead
+
+            with _threads(self.config.threads):
+                self._head = OpHead()
+        return self._head
+
+    def head_probs(self, c: P.Clause) -> dict[str, float] | None:
+        """p_head(op) for a clause with no lexicon verb (cached on the clause)."""
+        if not self.config.op_head or c.ops or c.unsupported:
+            return None
+        if not hasattr(c, "_head_probs"):
+            from agent.planners.ophead import clause_texts
+
+            try:
+                with _threads(self.config.threads):
+                    c._head_probs = self.head().probs(clause_texts(c))  # type: ignore[attr-defined]
+            except FileNotFoundError as e:  # no MiniLM package / weights: LM alone
+                if not self.config.use_lm:
+                    raise
+                warnings.warn(f"op head disabled: {e}")
+                self.config.op_head = False
+                return None
+        return c._head_probs  # type: ignore[attr-defined]
+
+    def clause_candidates(self, c: P.Clause, objects: Sequence[ObjectSpec],
+                          held: str | None) -> list[Step]:
+        from agent.plan import PlanRefusal
+        from agent.planners.ophead import REFUSE
+        from skills.registry import OPS
+
+        probs = self.head_probs(c)
+        if probs is not None and probs[REFUSE] >= self.config.refuse_threshold:
+            verb = unknown_verb(c)
+            raise PlanRefusal(f"no skill does `{verb}`; the robot can: {', '.join(OPS)}.")
+        return super().clause_candidates(c, objects, held)
 
     def warmup(self) -> None:
+        if not self.config.use_lm:
+            return
         if self._scorer is None:
             t = time.perf_counter()
             model, tok = load_lm(self.config)
-            self._scorer = LMScorer(model, tok, PR.lm_prefix(), self.config.normalize)
+            prefix = PR.lm_prefix()
+            if self.config.adapter:
+                from agent.planners.lora import apply_lora
+
+                apply_lora(model, self.config.adapter)
+                prefix = PR.LORA_PREFIX
+            self._scorer = LMScorer(model, tok, prefix, self.config.normalize)
             with _threads(self.config.threads):
                 self._scorer.cached(None)
             self.timings["load_s"] = time.perf_counter() - t
@@ -225,9 +293,18 @@ class LMPlanner(ClausePlanner):
                done: list[Step]) -> Step:
         if len(cands) == 1:
             return cands[0]
+        cands = cands[: self.config.max_candidates]
+        probs = self.head_probs(clause)
+        w = self.config.head_weight
+        if probs is not None and w is None:  # the head picks the op; the LM breaks ties
+            top = max(probs[s.op] for s in cands)
+            cands = [s for s in cands if probs[s.op] == top]
+            if len(cands) == 1 or not self.config.use_lm:
+                return max(cands, key=lambda s: P.role_score(s, clause))
+        if not self.config.use_lm:
+            return max(cands, key=lambda s: P.role_score(s, clause))
         self.warmup()
         assert self._scorer is not None
-        cands = cands[: self.config.max_candidates]
         lines = [" " + PR.render(s) + "\n" for s in cands]
         with _threads(self.config.threads):
             scene = PR.scene_text(objects)
@@ -235,13 +312,27 @@ class LMPlanner(ClausePlanner):
             if self.config.calibrate:
                 null = self._scorer.score(scene, PR.command_context(PR.NULL_COMMAND), lines)
                 scores = [a - b for a, b in zip(scores, null)]
+        lm_scores = list(scores)
+        if probs is not None and w:
+            scores = [x + w * math.log(max(probs[s.op], 1e-9)) for x, s in zip(scores, cands)]
+        if self.trace is not None:
+            self.trace.append({"clause": clause.text, "cands": [PR.render(s) for s in cands],
+                               "lm": lm_scores, "head": probs})
         return cands[max(range(len(cands)), key=lambda i: scores[i])]
 
 
-def embedded_planner(name: str = "smollm2", calibrate: bool = False, **kw: Any) -> LMPlanner:
-    gguf = smollm2_gguf()
-    cfg = LMConfig(path=str(gguf.parent), gguf_file=gguf.name, calibrate=calibrate)
+def embedded_planner(name: str = "smollm2", calibrate: bool = False, op_head: bool = False,
+                     head_weight: float | None = 15.0, use_lm: bool = True,
+                     adapter: str | None = None, **kw: Any) -> LMPlanner:
+    if use_lm:
+        gguf = smollm2_gguf()
+        cfg = LMConfig(path=str(gguf.parent), gguf_file=gguf.name, calibrate=calibrate,
+                       op_head=op_head, head_weight=head_weight, adapter=adapter)
+    else:
+        cfg = LMConfig(path="-", op_head=True, head_weight=None, use_lm=False)
     label = name if kw.get("verb_constraints", True) else name + "-free"
+    if not use_lm:
+        label = name
     return LMPlanner(config=cfg, label=label, **kw)
 
 

@@ -64,6 +64,10 @@ def lm_prefix() -> str:
     return f"{head}{body}\n\nExamples:\n{shots}\n\n"
 
 
+# The short prompt of the LoRA-tuned scorer (trained with it; no worked examples).
+LORA_PREFIX = "Robot actions: " + ", ".join(SKILLS) + ".\n"
+
+
 def describe(o: ObjectSpec) -> str:
     words = " ".join(w for w in (o.color_name, o.shape if o.shape else o.type) if w)
     return f"{o.id} ({words})"

@@ -1,0 +1,52 @@
+# Fresh held-out set (heldout2): written before the op head was trained, with verbs
+# that appear in none of the lexicon (agent/planners/lexicon.py), heldout.yaml or the
+# generated training corpus (benchmarks/planner/corpus.py asserts the last). Phrasings
+# differ from the corpus templates. Same format as cases.yaml. Never used for tuning.
+kitchen:
+  - ["Drizzle the blue cup over the bowl", "pour blue_cup bowl"]
+  - ["Slosh the water from the bottle into the red cup", "pour bottle red_cup"]
+  - ["Dribble the red cup into the blue cup", "pour red_cup blue_cup"]
+  - ["Plop the blue cup onto the plate", "place blue_cup plate"]
+  - ["Settle the bottle on the plate", "place bottle plate"]
+  - ["Clench the bottle", "grasp bottle"]
+  - ["Heave up the red cup", "pickup red_cup"]
+  - ["Propel the plate to the left", "push plate direction=left"]
+  - ["Haul the bowl toward you", "pull bowl"]
+  - ["Kindly grapple the red cup, then drizzle it into the bowl", "grasp red_cup; pour red_cup bowl"]
+cutting:
+  - ["Mince the apple", "cut knife apple"]
+  - ["Segment the orange with the knife", "cut knife orange"]
+  - ["Hack the banana in half", "cut knife banana"]
+  - ["Section the orange", "cut knife orange"]
+  - ["Plop the banana into the bowl", "place banana bowl"]
+  - ["Lodge the apple in the bowl", "place apple bowl"]
+  - ["Clench the knife", "grasp knife"]
+  - ["Fling the orange", "REFUSE"]
+appliances:
+  - ["Unfasten the cabinet", "open cabinet"]
+  - ["Unbolt the oven", "open oven"]
+  - ["Latch the oven", "close oven"]
+  - ["Thumb the button", "press button"]
+  - ["Bash the button", "press button"]
+  - ["Lug the drawer", "pull drawer"]
+  - ["Jostle the block to the right", "push block direction=right"]
+  - ["Grapple the cup", "grasp cup"]
+  - ["Scrub the cup", "REFUSE"]
+hanging:
+  - ["Sling the red mug onto the hook", "hang_on red_mug hook"]
+  - ["Hitch the white mug on the hook", "hang_on white_mug hook"]
+  - ["String the red mug up on the peg", "hang_on red_mug hook"]
+  - ["Plop the white mug in the basket", "place white_mug basket"]
+  - ["Heave up the white mug", "pickup white_mug"]
+  - ["Clench the red mug and then sling it onto the hook", "grasp red_mug; hang_on red_mug hook"]
+blocks:
+  - ["Settle the red block on the green block", "place red_block green_block"]
+  - ["Plop the blue block into the basket", "place blue_block basket"]
+  - ["Jostle the green block to the left", "push green_block direction=left"]
+  - ["Thrust the red block away", "push red_block direction=away_from_robot"]
+  - ["Bash the button", "press button"]
+  - ["Haul the drawer", "pull drawer"]
+  - ["Heave up the green block", "pickup green_block"]
+  - ["Lob the blue block", "REFUSE"]
+  - ["Polish the plate", "REFUSE"]
+  - ["Clench the red block, then settle it on the plate", "grasp red_block; place red_block plate"]

@@ -84,7 +84,7 @@ def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, A
                               "plan": {"steps": [s.to_dict() for s in steps]}, "steps": [],
                               "predicates": [], "sim_time_s": 0.0, "wall_time_s": 0.0,
                               "options": {"policy": opts.policy, "grounder": opts.grounder, "flow": opts.flow}}
-    plan = build_tree(ctx, steps, world)
+    plan = build_tree(ctx, steps, world, embodiment=opts.embodiment)
     root = SimTimeout("task", plan, scn.time_s, clock=lambda: world.sim_time)
     nodes = _step_nodes(root)
     if opts.show_tree:

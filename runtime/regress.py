@@ -18,16 +18,17 @@ def collect(paths: Sequence[str]) -> list[Path]:
 def _one(job: tuple) -> dict[str, Any]:
     from runtime.executor import RunOptions, run_steps
 
-    scn, steps, seed, policy, grounder, flow = job
-    return run_steps(scn, steps, RunOptions(seed=seed, policy=policy, grounder=grounder, flow=flow))
+    scn, steps, seed, policy, grounder, flow, embodiment = job
+    return run_steps(scn, steps, RunOptions(seed=seed, policy=policy, grounder=grounder, flow=flow,
+                                            embodiment=embodiment))
 
 
 def regress(scns: list, seeds: int, jobs: int, policy: str, grounder: str, flow: str,
-            planner: str | None, resolve: Callable) -> dict[str, Any]:
+            planner: str | None, resolve: Callable, embodiment: str = "franka") -> dict[str, Any]:
     work = []
     for scn in scns:
         steps = resolve(scn, planner)
-        work += [(scn, steps, s, policy, grounder, flow) for s in range(seeds)]
+        work += [(scn, steps, s, policy, grounder, flow, embodiment) for s in range(seeds)]
     if jobs > 1:
         with mp.get_context("spawn").Pool(jobs) as pool:
             results = list(tqdm(pool.imap(_one, work), total=len(work), desc="regress"))
@@ -39,12 +40,15 @@ def regress(scns: list, seeds: int, jobs: int, policy: str, grounder: str, flow:
         s["runs"] += 1
         s["success"] += int(r["success"])
     return {"results": results, "summary": summary,
-            "options": {"policy": policy, "grounder": grounder, "flow": flow, "seeds": seeds}}
+            "options": {"policy": policy, "grounder": grounder, "flow": flow, "seeds": seeds,
+                        "embodiment": embodiment}}
 
 
 def format_table(report: dict[str, Any]) -> str:
     o = report["options"]
     head = f"policy={o['policy']} grounder={o['grounder']} flow={o['flow']} seeds={o['seeds']}"
+    if o.get("embodiment", "franka") != "franka":
+        head += f" embodiment={o['embodiment']}"
     rows = [head, f"{'scenario':<32} {'success':>9}", "-" * 42]
     for name, s in report["summary"].items():
         rows.append(f"{name:<32} {s['success']:>4}/{s['runs']:<4}")

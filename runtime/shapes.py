@@ -18,6 +18,13 @@ from scipy.spatial.transform import Rotation
 
 from runtime._pb import p
 
+try:
+    from runtime._pb import quiet as _quiet
+except ImportError:  # older _pb without quiet()
+    import contextlib
+
+    _quiet = contextlib.nullcontext
+
 MAX_SHAPES = 16
 
 
@@ -92,9 +99,10 @@ def mesh_shape(vertices: np.ndarray, rgba: Sequence[float], cid: int) -> tuple[i
         a, b, d = v[s[0]], v[s[1]], v[s[2]]
         n = np.cross(b - a, d - a)
         tris.append([s[0], s[1], s[2]] if n @ (a - c) > 0 else [s[0], s[2], s[1]])
-    col = p.createCollisionShape(p.GEOM_MESH, vertices=v.tolist(), physicsClientId=cid)
-    vis = p.createVisualShape(p.GEOM_MESH, vertices=v.tolist(), indices=np.asarray(tris).ravel().tolist(),
-                              rgbaColor=list(rgba), physicsClientId=cid)
+    with _quiet():  # the EGL plugin warns about in-memory meshes on fd 1
+        col = p.createCollisionShape(p.GEOM_MESH, vertices=v.tolist(), physicsClientId=cid)
+        vis = p.createVisualShape(p.GEOM_MESH, vertices=v.tolist(), indices=np.asarray(tris).ravel().tolist(),
+                                  rgbaColor=list(rgba), physicsClientId=cid)
     return col, vis
 
 

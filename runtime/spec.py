@@ -28,7 +28,7 @@ TYPE_SIZES: dict[str, dict[str, float]] = {
     "cabinet": {"x": 0.3, "y": 0.35, "z": 0.4},
     "drawer": {"x": 0.3, "y": 0.35, "z": 0.2},
     "knife": {"length": 0.22, "blade_height": 0.03},
-    "fruit": {"radius": 0.04},
+    "fruit": {"radius": 0.035},
     "button": {"radius": 0.03, "height": 0.03},
     "hook": {"height": 0.3, "peg_length": 0.1},
 }

@@ -142,8 +142,11 @@ def build_tree(ctx: SkillContext, steps: list[Step]) -> py_trees.composites.Sequ
     return _seq("plan", children)
 
 
-def build_affordance_tree(ctx: SkillContext, steps: list[Step], world: object = None) -> py_trees.composites.Sequence:
+def build_affordance_tree(ctx: SkillContext, steps: list[Step], world: object = None,
+                          embodiment: str = "franka") -> py_trees.composites.Sequence:
     """Policy `affordance`: the world handle is ignored — only ctx.robot (a real robot's view) is used."""
+    if embodiment != "franka":
+        raise ValueError(f"the affordance policy drives the Franka only, got embodiment `{embodiment}`")
     return build_tree(ctx, steps)
 
 

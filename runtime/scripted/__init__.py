@@ -10,7 +10,6 @@ runtime/policies.py as "scripted" → `build_scripted_tree`.
 from __future__ import annotations
 
 import importlib
-import inspect
 
 import py_trees
 
@@ -28,31 +27,14 @@ def op_script(op: str):
     return importlib.import_module(f"runtime.scripted.{OP_MODULES[op]}").script
 
 
-def _caller_embodiment() -> str | None:
-    """`RunOptions.embodiment` of the executor that called us, when it does not pass it explicitly."""
-    frame = inspect.currentframe()
-    try:
-        f = frame.f_back.f_back if frame and frame.f_back else None
-        for _ in range(4):
-            if f is None:
-                break
-            opts = f.f_locals.get("opts")
-            if opts is not None and hasattr(opts, "embodiment"):
-                return str(opts.embodiment)
-            f = f.f_back
-    finally:
-        del frame
-    return None
-
-
 def build_scripted_tree(ctx, steps: list[Step], world, embodiment: str | None = None):
     """(ctx, steps, world) → Sequence of one ScriptBehaviour per step.
 
-    `embodiment`: "franka" (default) or "hand"; when not given, the calling
-    executor's `RunOptions.embodiment` is used. With "hand" the world's Franka
+    `embodiment`: "franka" (default) or "hand" (the executor passes
+    `RunOptions.embodiment`). With "hand" the world's Franka
     is replaced by the floating hand before anything moves.
     """
-    emb = embodiment or _caller_embodiment() or "franka"
+    emb = embodiment or "franka"
     if emb not in EMBODIMENTS:
         raise ValueError(f"unknown embodiment `{emb}`; known: {', '.join(EMBODIMENTS)}")
     if emb == "hand" and not hasattr(world, "hand"):

@@ -1,0 +1,58 @@
+"""Scripted demonstrator (`--policy scripted`): op scripts on both embodiments, CLI wiring."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from agent.plan import canonicalize
+from runtime.executor import RunOptions, run_steps
+from runtime.scenario import load_scenario
+
+SCN = Path(__file__).resolve().parents[1] / "scenarios"
+
+
+def _run(name: str, embodiment: str, seed: int = 1):
+    scn = load_scenario(SCN / f"{name}.yaml")
+    steps = canonicalize(scn.steps, scn.objects)
+    return run_steps(scn, steps, RunOptions(seed=seed, policy="scripted", embodiment=embodiment, renderer="tiny"))
+
+
+@pytest.mark.parametrize("name,embodiment", [
+    ("press_button", "franka"), ("open_drawer", "franka"), ("pickup_mug", "franka"),
+    ("hang_mug", "hand"), ("cut_fruit", "hand"), ("open_oven", "hand"), ("push_block", "hand"),
+])
+def test_scripted_op_succeeds(name, embodiment):
+    r = _run(name, embodiment)
+    assert r["success"], (r["failure"], r["predicates"])
+    assert r["options"]["policy"] == "scripted"
+    assert all(s["status"] == "SUCCESS" for s in r["steps"])
+
+
+def test_hand_embodiment_replaces_the_arm():
+    from runtime.hand import FloatingHand
+    from runtime.scripted import build_scripted_tree
+    from runtime.world import World
+
+    scn = load_scenario(SCN / "press_button.yaml")
+    w = World(scn, renderer="tiny")
+    try:
+        class Ctx:  # only `robot` is read
+            from runtime.interface import RobotInterface
+            robot = RobotInterface(w)
+
+        tree = build_scripted_tree(Ctx, canonicalize(scn.steps, scn.objects), w, embodiment="hand")
+        assert isinstance(w.robot, FloatingHand) and w.hand is w.robot
+        assert "hand" in w.labels.values() and "robot" not in w.labels.values()
+        assert [c.name.split(":")[1].split()[0] for c in tree.children] == ["press"]
+    finally:
+        w.close()
+
+
+def test_cli_embodiment_needs_the_scripted_policy(capsys):
+    from runtime.cli import main
+
+    assert main(["run", str(SCN / "press_button.yaml"), "--embodiment", "hand", "--renderer", "tiny"]) == 2
+    assert "--policy scripted" in capsys.readouterr().err
+    assert main(["run", str(SCN / "press_button.yaml"), "--policy", "scripted", "--embodiment", "hand",
+                 "--renderer", "tiny"]) == 0

@@ -45,7 +45,7 @@ class RunOptions:
 
 def _step_nodes(root: py_trees.composites.Sequence) -> list[py_trees.behaviour.Behaviour]:
     plan = root.children[0] if isinstance(root, py_trees.decorators.Decorator) else root
-    return list(plan.children)
+    return [c for c in plan.children if not getattr(c, "not_a_step", False)]  # skip e.g. the survey
 
 
 def _failure_reason(node: py_trees.behaviour.Behaviour) -> str:

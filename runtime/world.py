@@ -52,7 +52,12 @@ class World:
         self.dt = 1.0 / PHYSICS_HZ
         p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSolverIterations=80,
                                     deterministicOverlappingPairs=1, physicsClientId=cid)
-        self.egl = renderer in ("auto", "egl") and _load_egl(cid)
+        if renderer == "auto":
+            # TinyRenderer is faster than EGL-on-llvmpipe up to 320×240, and the EGL plugin cannot
+            # draw visuals built from raw vertices (the fruit meshes): use EGL only past both.
+            big = scn.camera.width * scn.camera.height > 320 * 240
+            renderer = "egl" if big and not any(o.type == "fruit" for o in scn.objects) else "tiny"
+        self.egl = renderer == "egl" and _load_egl(cid)
         if renderer == "egl" and not self.egl:
             raise WorldError("the EGL renderer plugin did not load; use --renderer tiny")
         half = [0.75, 0.8, 0.02]

@@ -69,7 +69,7 @@ class Ground(StepBehaviour):
 
     def __init__(self, ctx: SkillContext, step: int, role: str, object_id: str, part: str | None = None) -> None:
         super().__init__(f"Ground {role}: {object_id}" + (f"/{part}" if part else ""), ctx, step,
-                         writes=(f"{role}_region", "obs"))
+                         reads=("/held",), writes=(f"{role}_region", "obs"))
         self.role, self.object_id, self.part = role, object_id, part
 
     def update(self) -> Status:
@@ -77,7 +77,13 @@ class Ground(StepBehaviour):
         try:
             region = self.ctx.grounder.ground(obs, self.object_id, self.ctx.text(self.object_id), self.part)
         except GroundingError as e:
-            return self.fail(str(e))
+            remembered = self.ctx.memory.get((self.object_id, self.part))
+            if remembered is None or self.get("/held") == self.object_id:  # a held object moves
+                return self.fail(str(e))
+            region, t_seen = remembered
+            self.ctx.recover(self.step, f"{e}; using its region seen at {t_seen:.1f} s")
+        else:
+            self.ctx.memory[(self.object_id, self.part)] = (region, self.ctx.robot.sim_time)
         if region.recovered:
             self.ctx.recover(self.step, f"grounding `{self.part}` failed; fell back to the whole object")
         self.put(f"{self.role}_region", region)
@@ -85,6 +91,29 @@ class Ground(StepBehaviour):
         if self.ctx.tracer is not None:
             self.ctx.tracer.log_points(f"/world/regions/step{self.step}_{self.role}", region.points)
         self.feedback_message = f"{len(region.points)} points"
+        return Status.SUCCESS
+
+
+class Survey(py_trees.behaviour.Behaviour):
+    """Before anything moves, ground every object the plan names once (fills ctx.memory)."""
+
+    not_a_step = True  # the executor reports per-step results for the plan's steps only
+
+    def __init__(self, ctx: SkillContext, ids: list[str]) -> None:
+        super().__init__("Survey the scene")
+        self.ctx, self.ids = ctx, ids
+
+    def update(self) -> Status:
+        obs = self.ctx.robot.observe()
+        seen = 0
+        for oid in self.ids:
+            try:
+                region = self.ctx.grounder.ground(obs, oid, self.ctx.text(oid))
+            except GroundingError:
+                continue
+            self.ctx.memory[(oid, None)] = (region, self.ctx.robot.sim_time)
+            seen += 1
+        self.feedback_message = f"{seen}/{len(self.ids)} objects seen"
         return Status.SUCCESS
 
 

@@ -26,6 +26,9 @@ class SkillContext:
     recoveries: dict[int, list[str]] = field(default_factory=dict)
     events: list[dict[str, Any]] = field(default_factory=list)
     n_scene_points: int = 2048
+    # object id → (Region, sim time) of its last successful grounding: a target the arm now
+    # occludes is taken from memory (a recovery) — static targets do not move on their own.
+    memory: dict[str, Any] = field(default_factory=dict)
 
     def text(self, oid: str) -> str:
         """The prompt a user would use for this object: "red cup"."""

@@ -14,7 +14,7 @@ import py_trees
 from grounding.base import GroundingError
 from runtime.spec import Step
 from skills.behaviours import (Check, ExecuteFlow, ExecuteGrasp, GraspLost, Ground, PlanGrasp, PredictFlow,
-                               Release, VerifyFlow)
+                               Release, Survey, VerifyFlow)
 from skills.context import SkillContext
 from skills.registry import FACTORIES, register_factory
 
@@ -133,7 +133,8 @@ def with_regrasp(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Be
 
 def build_tree(ctx: SkillContext, steps: list[Step]) -> py_trees.composites.Sequence:
     """compose(plan) → Sequence of one subtree per operation (with its regrasp recovery)."""
-    children = []
+    ids = list(dict.fromkeys(x for s in steps for x in (s.target, s.tool) if x is not None))
+    children: list[py_trees.behaviour.Behaviour] = [Survey(ctx, ids)]
     for i, s in enumerate(steps):
         if s.op not in FACTORIES:
             raise NotImplementedError(f"op `{s.op}` has no behaviour in this version "

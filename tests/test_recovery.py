@@ -49,7 +49,7 @@ def test_grasp_lost_gate():
 def test_held_ops_get_a_regrasp_branch_and_others_do_not():
     ctx = _ctx()
     root = build_tree(ctx, [Step("grasp", "cup"), Step("pickup", "cup"), Step("place", "plate", "cup")])
-    grasp, pickup, place = root.children
+    grasp, pickup, place = [c for c in root.children if not getattr(c, "not_a_step", False)]
     assert isinstance(grasp, py_trees.composites.Sequence)
     for node in (pickup, place):
         assert isinstance(node, py_trees.composites.Selector)

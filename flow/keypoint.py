@@ -29,6 +29,22 @@ def _polyline(n_frames: int, keypoints: list[np.ndarray]) -> np.ndarray:
     return np.stack([np.interp(u, s, k[:, d]) for d in range(3)], axis=1)
 
 
+def support_height(target: np.ndarray) -> tuple[float, bool]:
+    """Where a placed object's bottom should go on `target` (N, 3): its top, or its floor if hollow.
+
+    → (z, hollow). A container shows a rim much higher than the points near its centre.
+    """
+    top = float(np.percentile(target[:, 2], 95))
+    c = target[:, :2].mean(axis=0)
+    r = np.linalg.norm(target[:, :2] - c, axis=1)
+    centre = target[r < 0.4 * max(float(np.percentile(r, 90)), 1e-3)]
+    if len(centre) >= 5:
+        floor = float(np.percentile(centre[:, 2], 20))
+        if top - floor > 0.02:
+            return floor, True
+    return top, False
+
+
 def _toward_robot(c: np.ndarray) -> np.ndarray:
     """Unit horizontal vector from a point toward the robot base."""
     v = np.array([-c[0], -c[1], 0.0])
@@ -63,7 +79,8 @@ class KeypointFlow(FlowPredictor):
         if q.op == "place":
             carry = max(top + self.clearance, bottom + 0.03) - bottom
             d = np.array([cg[0] - ct[0], cg[1] - ct[1], 0.0])
-            kps = [zero, [0, 0, carry], d + [0, 0, carry], d + [0, 0, top + 0.012 - bottom]]
+            goal_z, hollow = support_height(tgt)  # on top of a plate, onto the floor of a bowl
+            kps = [zero, [0, 0, carry], d + [0, 0, carry], d + [0, 0, goal_z + (0.015 if hollow else 0.012) - bottom]]
             return _polyline(T, kps), still, rot
         if q.op in ("open", "pull", "close"):
             u = _toward_robot(cg) * (-1.0 if q.op == "close" else 1.0)

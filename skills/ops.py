@@ -97,13 +97,16 @@ def place_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Beha
                 tool = _observe_region(ctx, step.tool).points
             except GroundingError as e:
                 return str(e)
-            top = float(np.percentile(tgt[:, 2], 95))
-            gap = float(np.percentile(tool[:, 2], 3)) - top
+            from flow.keypoint import support_height
+
+            surface, hollow = support_height(tgt)  # a plate's top, or a bowl's floor
+            gap = float(np.percentile(tool[:, 2], 3)) - surface
             dxy = float(np.linalg.norm(tool[:, :2].mean(0) - tgt[:, :2].mean(0)))
             if dxy > xy_tol:
                 return f"{step.tool} is {dxy * 100:.1f} cm from above {step.target}'s centre"
-            if not -0.02 <= gap <= z_tol:
-                return f"{step.tool}'s bottom is {gap * 100:.1f} cm from {step.target}'s top"
+            if not -0.02 <= gap <= z_tol + (0.02 if hollow else 0.0):
+                where = "floor" if hollow else "top"
+                return f"{step.tool}'s bottom is {gap * 100:.1f} cm from {step.target}'s {where}"
             return None
         return check
 

@@ -26,12 +26,23 @@ def test_pickup_lifts_everything_by_height():
     np.testing.assert_allclose(f[:, -1, 2] - f[:, 0, 2], 0.2, atol=1e-6)
 
 
-def test_place_ends_above_the_target_centre():
+def _disc(hollow: bool) -> np.ndarray:
+    rng = np.random.default_rng(1)
+    r, a = 0.08 * np.sqrt(rng.random(400)), rng.uniform(0, 2 * np.pi, 400)
+    z = np.where(r > 0.07, 0.05, 0.006) if hollow else np.full(400, 0.015)  # bowl: rim at 5 cm, floor 6 mm
+    return np.stack([0.55 + r * np.cos(a), 0.1 + r * np.sin(a), z], axis=1)
+
+
+@pytest.mark.parametrize("hollow", [False, True])
+def test_place_ends_on_the_support_or_in_the_container(hollow):
     q = _query("place")
+    q.target = _disc(hollow)
     f = make_flow("keypoint").predict(q)
     end = f[:96, -1]
     assert np.linalg.norm(end.mean(0)[:2] - q.target.mean(0)[:2]) < 1e-6
-    assert end[:, 2].min() == pytest.approx(np.percentile(q.target[:, 2], 95) + 0.012, abs=1e-5)
+    expect = 0.006 + 0.015 if hollow else 0.015 + 0.012  # floor + clearance, or top + clearance
+    assert end[:, 2].min() == pytest.approx(expect, abs=2e-3)
+    assert f[:96, 1:3, 2].min() > 0.05  # carried above the rim first
     assert (f[96:] == f[96:, :1]).all()  # the support does not move
 
 

@@ -16,10 +16,12 @@ Shapes:
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
+SHIPPED_CHECKPOINT = Path(__file__).resolve().parent / "weights" / "bridgeact_flow.safetensors"
 HORIZON = 4  # frames per clip (paper: 4 frames over 1.5 s)
 CLIP_S = 1.5
 DT_S = CLIP_S / (HORIZON - 1)
@@ -90,6 +92,8 @@ def make_flow(name: str, **kwargs: Any) -> FlowPredictor:
         from flow.model import predictor  # noqa: F401  (registers `diffusion`; imports torch)
     if name.endswith(".safetensors"):  # --flow path/to/checkpoint.safetensors
         return FLOWS["diffusion"](checkpoint=name, **kwargs)
+    if name == "diffusion" and "checkpoint" not in kwargs and "net" not in kwargs:
+        kwargs["checkpoint"] = str(SHIPPED_CHECKPOINT)
     if name not in FLOWS:
         raise KeyError(f"unknown flow `{name}`; known: {', '.join(sorted(FLOWS))}")
     return FLOWS[name](**kwargs)

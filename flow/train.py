@@ -14,7 +14,7 @@ import math
 import os
 import sys
 import time
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import torch
 import torch.distributed as dist
@@ -70,10 +70,13 @@ def compute_losses(net: torch.nn.Module, diffusion: Diffusion, cfg: FlowConfig, 
     return total_loss(cfg.loss, eps, eps_hat, x0, x0_hat, alpha, diffusion.snr(k), cfg.diffusion.disp_scale)
 
 
-def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progress: bool = True) -> dict[str, Any]:
+def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progress: bool = True,
+          callback: Callable[[int, torch.nn.Module], None] | None = None) -> dict[str, Any]:
     """Train per `cfg` (data from `samples` or cfg.train.data); returns history and the net.
 
     Distributed when launched by torchrun (WORLD_SIZE > 1 in the environment).
+    `callback(step, net)` runs on rank 0 after every optimiser step (e.g. validation,
+    `flow.model.evaluate.ValCallback`); it must leave the net in train mode.
     """
     from tqdm import tqdm
 
@@ -149,6 +152,8 @@ def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progr
                 bar.set_postfix(loss=f"{ema:.4f}", diff=f"{rec['diff']:.3f}", acc=f"{rec['acc']:.3f}")
             if rank == 0 and tc.ckpt_every and step % tc.ckpt_every == 0 and step < tc.steps:
                 save_checkpoint(resume_path(tc.out), net, cfg, step, opt)
+            if callback is not None and rank == 0:
+                callback(step, net)
         epoch += 1
     bar.close()
     if rank == 0 and tc.out:
@@ -222,6 +227,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--device", choices=("auto", "cpu", "cuda"))
     ap.add_argument("--resume", help="checkpoint to resume from")
     ap.add_argument("--set", nargs="*", default=[], metavar="SEC.FIELD=VALUE", help="config overrides")
+    ap.add_argument("--val-every", type=int, default=0, metavar="N",
+                    help="every N steps (and at the end) score the val split (mean-of-M ADE); --out then holds "
+                         "the best-by-val checkpoint and X.last.safetensors the final one (dataset dirs only)")
+    ap.add_argument("--val-n", type=int, default=64, help="val samples scored per validation (0 = all)")
     ap.add_argument("--quiet", action="store_true")
     a = ap.parse_args(argv)
     over = list(a.set)
@@ -236,11 +245,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    res = train(cfg, resume=a.resume, progress=not a.quiet)
+    val = None
+    if a.val_every > 0 and int(os.environ.get("RANK", "0")) == 0:
+        from flow.model.evaluate import ValCallback
+
+        val = ValCallback(cfg, cfg.train.data, every=a.val_every, n=a.val_n)
+    res = train(cfg, resume=a.resume, progress=not a.quiet, callback=val)
     if res["rank"] == 0:
         h = res["history"]
         last = sum(r["loss"] for r in h[-50:]) / max(1, len(h[-50:]))
-        print(json.dumps({"out": res["out"], "step": res["step"], "loss_last50": last, "seconds": round(res["seconds"], 1)}))
+        rep = {"out": res["out"], "step": res["step"], "loss_last50": last, "seconds": round(res["seconds"], 1)}
+        if val is not None:
+            rep.update(val.finish(res["net"], res["step"]))
+        print(json.dumps(rep))
     if dist.is_initialized():
         dist.destroy_process_group()
     return 0

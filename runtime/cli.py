@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 GROUNDERS = ("rgbd", "oracle")
-FLOWS = ("keypoint",)
+FLOWS = ("keypoint", "diffusion")
 
 def _policies() -> tuple[str, ...]:
     from runtime.policies import POLICIES
@@ -55,8 +55,9 @@ def _common(p: argparse.ArgumentParser, planner_help: str) -> None:
     p.add_argument("--planner", default=None, help=planner_help)
     p.add_argument("--grounder", default="rgbd", help=f"region grounder: {', '.join(GROUNDERS)} (default rgbd; "
                    "oracle reads simulator labels)")
-    p.add_argument("--flow", default="keypoint", help=f"flow predictor: {', '.join(FLOWS)} or a diffusion "
-                   "checkpoint path (*.safetensors) (default keypoint)")
+    p.add_argument("--flow", default="keypoint", help=f"flow predictor: {', '.join(FLOWS)} (the shipped "
+                   "checkpoint flow/weights/bridgeact_flow.safetensors) or a checkpoint path (*.safetensors) "
+                   "(default keypoint)")
     p.add_argument("--policy", default="affordance", help=f"policy: {', '.join(_policies())} (default affordance)")
     p.add_argument("--embodiment", default="franka", choices=EMBODIMENTS,
                    help="scripted policy: franka (default) or hand (floating two-finger hand)")

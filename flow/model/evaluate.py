@@ -7,6 +7,8 @@ the best sample per query set, `aggregate` scores the predictor's output.
 
   python -m flow.model.evaluate --sanity [--steps N]   # train `small` on synthetic, compare to zero motion
   python -m flow.model.evaluate --latency CKPT          # median ms per prediction, 128 queries, 2048 points
+
+`ValCallback` is the `train(..., callback=)` hook behind `bridgeact train --val-every N` (best-by-val checkpoint).
 """
 from __future__ import annotations
 
@@ -82,6 +84,73 @@ def latency_ms(predictor: Any, n_query: int = 128, n_scene: int = 2048, repeats:
     # cpu_ms: process CPU time per prediction (all threads) — robust to other jobs on a shared CPU
     return {"median_ms": float(np.median(ts) * 1000), "p90_ms": float(np.percentile(ts, 90) * 1000),
             "cpu_ms": float(np.median(cpu) * 1000), "threads": torch.get_num_threads()}
+
+
+class ValCallback:
+    """`train(..., callback=)` hook: every `every` steps score `n` val samples (mean-of-M ADE,
+    M = the config's n_samples, fixed seeds) and keep the best weights.
+
+    The best checkpoint is written to `X.best.safetensors` during training; `finish()` scores the
+    final step, moves the final weights to `X.last.safetensors` and the best to `X` (= cfg.train.out),
+    with "val_ade_cm" / "val_step" in its metadata.
+    """
+
+    def __init__(self, cfg: Any, data: str, every: int, n: int = 64, seed: int = 0) -> None:
+        from flow.dataset import FlowDataset
+        from flow.text import make_text_encoder
+
+        ds = FlowDataset(data, "val")
+        idx = np.arange(len(ds)) if n <= 0 or n >= len(ds) else np.linspace(0, len(ds) - 1, n).round().astype(int)
+        self.samples = [ds[int(i)] for i in idx]
+        self.cfg, self.every, self.seed = cfg, every, seed
+        self.out = cfg.train.out
+        stem = self.out[: -len(".safetensors")] if self.out.endswith(".safetensors") else self.out
+        self.best_path, self.last_path = stem + ".best.safetensors", stem + ".last.safetensors"
+        m = cfg.model
+        self.text = make_text_encoder(m.text_encoder, m.text_dim, m.text_path)
+        self.best: tuple[float, int] | None = None
+        self.history: list[dict[str, float]] = []
+
+    def score(self, net: torch.nn.Module) -> float:
+        from flow.model.predictor import DiffusionFlow
+
+        was = net.training
+        pred = DiffusionFlow(net=net, cfg=self.cfg, text_encoder=self.text, device=str(next(net.parameters()).device))
+        try:
+            rep = evaluate(pred, self.samples, seed=self.seed)
+        finally:
+            net.train(was)
+        return rep["mean_of_M"]["ade_cm"]
+
+    def __call__(self, step: int, net: torch.nn.Module) -> None:
+        if step % self.every == 0:
+            self._eval(step, net)
+
+    def _eval(self, step: int, net: torch.nn.Module) -> None:
+        from flow.model.checkpoint import save_checkpoint
+
+        t = time.time()
+        ade = self.score(net)
+        self.history.append({"step": step, "val_ade_cm": ade})
+        improved = self.best is None or ade < self.best[0]
+        if improved:
+            self.best = (ade, step)
+            save_checkpoint(self.best_path, net, self.cfg, step,
+                            extra={"val_ade_cm": f"{ade:.4f}", "val_step": str(step), "val_n": str(len(self.samples))})
+        print(f"\n[val] step {step}: mean-of-M ADE {ade:.3f} cm on {len(self.samples)} val samples"
+              f"{' (best)' if improved else ''} [{time.time() - t:.1f} s]", file=sys.stderr, flush=True)
+
+    def finish(self, net: torch.nn.Module, step: int) -> dict[str, Any]:
+        import os
+
+        if not self.history or self.history[-1]["step"] != step:
+            self._eval(step, net)
+        if os.path.exists(self.out):
+            os.replace(self.out, self.last_path)
+        os.replace(self.best_path, self.out)
+        assert self.best is not None
+        return {"best_val_ade_cm": self.best[0], "best_step": self.best[1], "last": self.last_path,
+                "val_history": self.history}
 
 
 def sanity(steps: int, n: int = 600, seed: int = 0, out: str = "runs/flow_sanity.safetensors") -> dict[str, Any]:

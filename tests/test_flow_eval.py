@@ -18,12 +18,7 @@ from flow.model.evaluate import to_query
 from flow.model.network import FlowNet
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _samples(n: int = 24, seed: int = 0):

@@ -19,13 +19,7 @@ from flow.model.predictor import DiffusionFlow, aggregate
 from flow.text import HashTextEncoder, make_text_encoder
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    """Tiny models: one intra-op thread is as fast and immune to oversubscription on a shared CPU."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def tiny() -> FlowConfig:

@@ -14,13 +14,7 @@ from flow.model.network import FlowNet
 from flow.train import build_config, lr_at, main, resume_path, spawn_local, train
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    """Tiny models: one intra-op thread is as fast and immune to oversubscription on a shared CPU."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _samples(n: int = 64, seed: int = 0):

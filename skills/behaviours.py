@@ -15,7 +15,7 @@ from py_trees.common import Access, Status
 from flow.base import FlowQuery
 from grounding.base import GroundingError, Region
 from skills.context import SkillContext
-from skills.grasp import GraspConfig, pregrasp, sample_grasps
+from skills.grasp import GraspConfig, pregrasp, sample_grasps, sample_handle_grasps
 from skills.kabsch import flow_to_transforms
 from skills.registry import SKILLS
 
@@ -126,8 +126,11 @@ class PlanGrasp(StepBehaviour):
 
     def update(self) -> Status:
         region: Region = self.get("target_region")
-        obstacles = _obstacles(self.ctx, self.get("obs"), self.object_id)
-        cands = sample_grasps(region.points, obstacles, self.ctx.robot.reachable, GraspConfig())
+        if region.part is not None and "handle" in region.part:  # a grounded handle: grasp it from the front
+            cands = sample_handle_grasps(region.points, self.ctx.robot.reachable)
+        else:
+            obstacles = _obstacles(self.ctx, self.get("obs"), self.object_id)
+            cands = sample_grasps(region.points, obstacles, self.ctx.robot.reachable, GraspConfig())
         if not cands:
             return self.fail("no reachable, collision-free grasp on the target")
         self.put("grasps", cands)
@@ -164,7 +167,7 @@ class ExecuteGrasp(StepBehaviour):
         r, now = self.ctx.robot, self.ctx.robot.sim_time
         try:
             if self.phase == "open" and now - self.t_phase > 0.3:
-                self._go("pregrasp", pregrasp(self.g.T_world_ee))
+                self._go("pregrasp", self.g.pregrasp())
             elif self.phase == "pregrasp" and r.motion_done():
                 self._go("approach", self.g.T_world_ee, speed=0.4)
             elif self.phase == "approach" and r.motion_done():

@@ -30,6 +30,14 @@ class GraspCandidate:
     width_m: float  # object width between the contacts
     score: float
     yaw_rad: float
+    approach: np.ndarray | None = None  # (3,) world approach direction; None = straight down
+
+    def pregrasp(self, d: float = 0.12) -> np.ndarray:
+        """T_world_ee backed off `d` against the approach direction."""
+        T = self.T_world_ee.copy()
+        a = np.array([0.0, 0.0, -1.0]) if self.approach is None else self.approach
+        T[:3, 3] -= a * d
+        return T
 
 
 @dataclass
@@ -112,3 +120,42 @@ def _lifted(T: np.ndarray, dz: float) -> np.ndarray:
 
 def pregrasp(T: np.ndarray, dz: float = 0.12) -> np.ndarray:
     return _lifted(T, dz)
+
+
+def sample_handle_grasps(handle_pts: np.ndarray, reachable: Callable[[np.ndarray], bool],
+                         standoff_m: float = 0.0) -> list[GraspCandidate]:
+    """Front grasps on a handle bar (N, 3): approach horizontally away from the robot, fingers
+    closing across the bar (vertical for a horizontal bar, horizontal for an upright one)."""
+    if len(handle_pts) < 5:
+        return []
+    c = handle_pts.mean(axis=0)
+    u = np.array([-c[0], -c[1], 0.0])
+    u /= max(np.linalg.norm(u), 1e-6)  # toward the robot
+    s = (handle_pts - c) @ u
+    bar = handle_pts[s >= np.percentile(s, 50) - 1e-4]  # the bar (nearest the robot), not its posts
+    centre = bar.mean(axis=0)
+    _, _, Vt = np.linalg.svd(bar - centre, full_matrices=False)
+    axis = Vt[0]  # bar direction
+    out: list[GraspCandidate] = []
+    for pitch_deg in (0.0, 25.0, 45.0):  # horizontal, then tilted down: easier wrists for low handles
+        p = np.radians(pitch_deg)
+        a = -u * np.cos(p) + np.array([0.0, 0.0, -np.sin(p)])  # approach: away from the robot, into the handle
+        y0 = np.cross(a, axis)
+        if np.linalg.norm(y0) < 1e-3:
+            continue
+        for sign in (1.0, -1.0):
+            y = sign * y0 / np.linalg.norm(y0)  # fingers close across the bar
+            x = np.cross(y, a)
+            T = np.eye(4)
+            T[:3, :3] = np.stack([x, y, a], axis=1)
+            T[:3, 3] = centre + a * standoff_m
+            cand = GraspCandidate(T, 0.02, 1.0 - pitch_deg / 100 - (0.05 if sign < 0 else 0.0), 0.0, approach=a)
+            if reachable(T) and reachable(cand.pregrasp(0.1)):
+                # alignment with the coming motion: handles are pulled toward / pushed away from the robot
+                for d in (0.12, -0.12):
+                    moved = T.copy()
+                    moved[:3, 3] += u * d
+                    cand.score += 1.0 if reachable(moved) else 0.0
+                out.append(cand)
+    out.sort(key=lambda c: -c.score)
+    return out

@@ -132,7 +132,7 @@ def train_cvae(cfg: FlowConfig, samples: Sequence[dict[str, Any]] | Any, steps: 
 
     from flow.dataset import TrainView, collate
     from flow.text import make_text_encoder
-    from flow.train import lr_at
+    from flow.train import lr_at, optimizer_step
 
     cfg = cfg.replace(train={"steps": max(1, steps), "seed": seed})
     tc = cfg.train
@@ -155,11 +155,7 @@ def train_cvae(cfg: FlowConfig, samples: Sequence[dict[str, Any]] | Any, steps: 
                 g["lr"] = lr_at(step, cfg)
             out = net(batch["scene"], batch["queries"], batch["roles"], text, batch["x0"], gen)
             losses = cvae_loss(out["x_hat"], batch["x0"], out["mu"], out["logvar"], beta)
-            opt.zero_grad(set_to_none=True)
-            losses["loss"].backward()
-            if tc.grad_clip > 0:
-                torch.nn.utils.clip_grad_norm_(net.parameters(), tc.grad_clip)
-            opt.step()
+            optimizer_step(opt, losses["loss"], net.parameters(), tc.grad_clip)
             step += 1
             hist.append({k: float(v.detach()) for k, v in losses.items()})
             if progress and (step % 100 == 0 or step == steps):

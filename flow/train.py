@@ -70,6 +70,15 @@ def compute_losses(net: torch.nn.Module, diffusion: Diffusion, cfg: FlowConfig, 
     return total_loss(cfg.loss, eps, eps_hat, x0, x0_hat, alpha, diffusion.snr(k), cfg.diffusion.disp_scale)
 
 
+def optimizer_step(opt: torch.optim.Optimizer, loss: torch.Tensor, params, grad_clip: float) -> None:
+    """Backward, optional global-norm clipping, step (shared by the model and the CVAE baseline)."""
+    opt.zero_grad(set_to_none=True)
+    loss.backward()
+    if grad_clip > 0:
+        torch.nn.utils.clip_grad_norm_(params, grad_clip)
+    opt.step()
+
+
 def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progress: bool = True,
           callback: Callable[[int, torch.nn.Module], None] | None = None) -> dict[str, Any]:
     """Train per `cfg` (data from `samples` or cfg.train.data); returns history and the net.
@@ -137,11 +146,7 @@ def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progr
             for g in opt.param_groups:
                 g["lr"] = lr_at(step, cfg)
             losses = compute_losses(model, diffusion, cfg, batch, text, gen)
-            opt.zero_grad(set_to_none=True)
-            losses["loss"].backward()
-            if tc.grad_clip > 0:
-                torch.nn.utils.clip_grad_norm_(net.parameters(), tc.grad_clip)
-            opt.step()
+            optimizer_step(opt, losses["loss"], net.parameters(), tc.grad_clip)
             step += 1
             rec = {k: float(v.detach()) for k, v in losses.items()}
             rec["step"] = step

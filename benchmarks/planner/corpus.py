@@ -297,6 +297,23 @@ def generate(n: int, split: str = "train", seed: int = 0, multi: float = 0.3,
     return items
 
 
+def analysed(items):
+    """(item, clauses) for the corpus items the parser splits into one clause per expected op.
+
+    Items the parser refuses, or splits differently, carry no per-clause label and are skipped.
+    """
+    from agent.plan import PlanRefusal
+    from agent.planners import parse as P
+
+    for it in items:
+        try:
+            clauses = P.analyse(it.instruction, it.objects)
+        except PlanRefusal:
+            continue
+        if len(clauses) == len(it.ops):
+            yield it, clauses
+
+
 def main(argv: list[str] | None = None) -> int:
     import argparse
 

@@ -27,7 +27,7 @@ from agent.planners import parse as P  # noqa: E402
 from agent.planners import prompt as PR  # noqa: E402
 from agent.planners.lm import LMConfig, command_text, load_lm, smollm2_gguf  # noqa: E402
 from agent.planners.lora import WEIGHTS, add_lora, lora_state  # noqa: E402
-from corpus import generate  # noqa: E402
+from corpus import analysed, generate  # noqa: E402
 from runtime.spec import Step  # noqa: E402
 from skills.registry import SKILLS  # noqa: E402
 
@@ -39,14 +39,8 @@ def gold_step(part: str) -> Step:
 
 def examples(n: int, split: str, seed: int = 0) -> list[tuple[str, str]]:
     out = []
-    for it in generate(n, split, seed=seed):
+    for it, clauses in analysed(generate(n, split, seed=seed)):
         if it.expect == "REFUSE":
-            continue
-        try:
-            clauses = P.analyse(it.instruction, it.objects)
-        except PlanRefusal:
-            continue
-        if len(clauses) != len(it.ops):
             continue
         steps = [gold_step(p) for p in it.expect.split(";")]
         last = None

@@ -18,11 +18,9 @@ sys.path.insert(0, str(ROOT))
 
 import torch  # noqa: E402
 
-from agent.plan import PlanRefusal  # noqa: E402
-from agent.planners import parse as P  # noqa: E402
 from agent.planners.ophead import REFUSE, WEIGHTS, Embedder, clause_texts  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from corpus import generate  # noqa: E402
+from corpus import analysed, generate  # noqa: E402
 from skills.registry import OPS  # noqa: E402
 
 CLASSES = list(OPS) + [REFUSE]
@@ -30,13 +28,7 @@ CLASSES = list(OPS) + [REFUSE]
 
 def clause_rows(items) -> list[tuple[str, str]]:
     rows = []
-    for it in items:
-        try:
-            cl = P.analyse(it.instruction, it.objects)
-        except PlanRefusal:
-            continue
-        if len(cl) != len(it.ops):
-            continue
+    for it, cl in analysed(items):
         rows += [(clause_texts(c), op) for c, op in zip(cl, it.ops)]
     return rows
 

@@ -23,10 +23,9 @@ import torch  # noqa: E402
 
 from agent.api import get_planner  # noqa: E402
 from agent.plan import PlanRefusal  # noqa: E402
-from agent.planners import parse as P  # noqa: E402
 from agent.planners import prompt as PR  # noqa: E402
 from agent.planners.ophead import REFUSE  # noqa: E402
-from corpus import generate  # noqa: E402
+from corpus import analysed, generate  # noqa: E402
 from runtime.spec import Step  # noqa: E402
 from skills.registry import SKILLS  # noqa: E402
 
@@ -49,13 +48,7 @@ def main(argv=None) -> int:
     pl.config.head_weight, pl.config.refuse_threshold = 0.0, 1.01
     pl.trace = []
     recs, refuse_p = [], []
-    for it in generate(a.n, "dev", seed=1):
-        try:
-            clauses = P.analyse(it.instruction, it.objects)
-        except PlanRefusal:
-            continue
-        if len(clauses) != len(it.ops):
-            continue
+    for it, clauses in analysed(generate(a.n, "dev", seed=1)):
         if it.expect == "REFUSE":
             continue
         golds = {c.text: gold_line(p) for c, p in zip(clauses, it.expect.split(";"))}
@@ -68,14 +61,9 @@ def main(argv=None) -> int:
             g = golds.get(t["clause"])
             if g in t["cands"] and t["head"] is not None:
                 recs.append((t, t["cands"].index(g)))
-    for it in generate(4 * a.n, "dev", seed=2, refuse=0.25):  # refusal-rich, head only
-        try:
-            clauses = P.analyse(it.instruction, it.objects)
-        except PlanRefusal:
-            continue
-        if len(clauses) == len(it.ops):
-            refuse_p += [(pl.head_probs(c)[REFUSE], op == REFUSE) for c, op in zip(clauses, it.ops)
-                         if not c.ops and not c.unsupported]
+    for it, clauses in analysed(generate(4 * a.n, "dev", seed=2, refuse=0.25)):  # refusal-rich, head only
+        refuse_p += [(pl.head_probs(c)[REFUSE], op == REFUSE) for c, op in zip(clauses, it.ops)
+                     if not c.ops and not c.unsupported]
     print(f"{len(recs)} LM choices with an unknown verb; {len(refuse_p)} head-scored clauses")
     res = {"weights": {}, "thresholds": {}}
     for w in (0.0, 0.5, 1, 2, 3, 5, 8, 15, 1000):

@@ -116,8 +116,8 @@ def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, A
                     obs = robot.last_obs if robot.last_obs is not None else robot.observe()
                     tracer.log_camera(tick, obs.rgb, obs.depth, obs.K, obs.T_world_cam)
                     if tick == 0:
-                        tracer.log_points("/world/scene_cloud", obs.scene_cloud(4096)[:, :3],
-                                          obs.scene_cloud(4096)[:, 3:])
+                        cloud = obs.scene_cloud(4096)  # (4096, 6) xyz + rgb
+                        tracer.log_points("/world/scene_cloud", cloud[:, :3], cloud[:, 3:])
             if injector is not None:
                 injector.on_tick(world, tick)
             if opts.on_tick is not None:

@@ -47,11 +47,9 @@ def inside(w: World, what: str, container: str) -> Result:
     lo, hi = w.object_aabb(what)
     c = (lo + hi) / 2
     b = w.objects[container]
-    base = w.object_pose(container)[:3, 3]
     clo, chi = w.object_aabb(container)
     r = float(np.linalg.norm(c[:2] - (clo[:2] + chi[:2]) / 2))
     holds = r <= max(b.inner_radius, 0.01) and clo[2] <= c[2] <= chi[2] + 0.01
-    del base
     return r, bool(holds)
 
 

@@ -120,15 +120,14 @@ def place_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Beha
 
 def with_regrasp(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Behaviour:
     """Selector[op, Sequence[grasp lost?, regrasp, op again]]: one regrasp when the hand comes up empty."""
-    from skills.registry import SKILLS
+    from skills.registry import HANDLE_TYPES, SKILLS
 
     spec = SKILLS[step.op]
     held = step.tool if spec.holds == "tool" else step.target if spec.holds == "target" else None
     first = FACTORIES[step.op](ctx, i, step)
     if held is None or step.op == "grasp":
         return first
-    region = "handle" if spec.holds == "target" and spec.region and ctx.objects[held].type in (
-        "oven", "cabinet", "drawer", "knife") else None
+    region = "handle" if spec.holds == "target" and spec.region and ctx.objects[held].type in HANDLE_TYPES else None
     regrasp = grasp_tree(ctx, i, Step("grasp", held, None, region))
     retry = _seq("regrasp and retry", [GraspLost(ctx, i, held), regrasp, FACTORIES[step.op](ctx, i, step)])
     return py_trees.composites.Selector(name=f"{first.name} [regrasp once]", memory=True, children=[first, retry])

@@ -388,12 +388,27 @@ class RecordOptions:
         if TICK_HZ % self.fps != 0 or self.fps < 10:
             raise ValueError(f"`fps` must be ≥ 10 and divide {TICK_HZ} (10 or 20), got {self.fps}")
         for c in self.cameras:
-            if c not in CAMERA_MODES:
+            if camera_mode(c) not in CAMERA_MODES:
                 raise ValueError(f"camera mode `{c}` unknown; use {', '.join(CAMERA_MODES)}")
         if not (32 <= self.width <= 1920 and 32 <= self.height <= 1080):
             raise ValueError(f"resolution {self.width}x{self.height} out of range (32..1920 x 32..1080)")
         if self.n_instances < 3:
             raise ValueError("`n_instances` must be ≥ 3 (train/val/test split by instance)")
+
+
+def camera_mode(view: str) -> str:
+    """`static`, `static2`, `ego3` … → the view's mode (`static` or `ego`)."""
+    return view.rstrip("0123456789")
+
+
+def camera_views(modes: Sequence[str], views: int = 1) -> tuple[str, ...]:
+    """Views per demonstration: ('static', 'ego'), 2 → ('static', 'ego', 'static2', 'ego2').
+
+    Every view is its own episode (its own video) with an independently drawn viewpoint.
+    """
+    if views < 1:
+        raise ValueError(f"`views` must be ≥ 1, got {views}")
+    return tuple(m if k == 0 else f"{m}{k + 1}" for k in range(views) for m in modes)
 
 
 def _segments(result: dict[str, Any], t0: float) -> list[dict[str, Any]]:
@@ -454,7 +469,8 @@ def record_one(op: str, scenario: str, index: int, seed: int, opts: RecordOption
             focus = [main.target] + ([main.tool] if main.tool else [])  # look at the interaction, not the whole table
             centre = np.mean([world.object_pose(o)[:3, 3] for o in focus], axis=0)
             centre[2] = 0.05
-            state["rigs"] = {"static": StaticRig(scn, centre, rng), "ego": HeadRig(centre, rng)}
+            rigs = {"static": lambda: StaticRig(scn, centre, rng), "ego": lambda: HeadRig(centre, rng)}
+            state["rigs"] = {cam: rigs[camera_mode(cam)]() for cam in opts.cameras}
             state["t0"] = world.sim_time
             for cam in opts.cameras:
                 writers[cam] = EpisodeWriter(Path(opts.out) / f"{name}_{cam}", opts.rgb_ext, with_gt=opts.with_gt)
@@ -518,7 +534,7 @@ def record_one(op: str, scenario: str, index: int, seed: int, opts: RecordOption
         out["wall_s"] = round(time.perf_counter() - wall0, 2)
         return out
     for cam, w in writers.items():
-        w.close({**meta, "episode": f"{name}_{cam}", "camera_mode": cam, "width": opts.width, "height": opts.height},
+        w.close({**meta, "episode": f"{name}_{cam}", "camera_mode": camera_mode(cam), "view": cam, "width": opts.width, "height": opts.height},
                 gt_extra={"hand_part": np.int64(state["parts"].hand_part),
                           "part_instance": np.concatenate([[0], state["parts"].instance_of])})
         out["written"].append(str(w.root))

@@ -297,6 +297,11 @@ class ExecuteFlow(StepBehaviour):
         Ts = flow_to_transforms(flow, rows)  # (T, 4, 4) world-frame motion of the rigid set
         self.waypoints = [Ts[t] @ T0 for t in range(1, len(Ts))]  # T_world_ee per frame
         self.i = -1
+        steps = " → ".join("(" + ", ".join(f"{v * 100:+.1f}" for v in W[:3, 3] - T0[:3, 3]) + ")"
+                           for W in self.waypoints)
+        ang = np.degrees(np.arccos(np.clip((np.trace(Ts[-1][:3, :3]) - 1) / 2, -1, 1)))
+        self.ctx.event(self.step, f"flow {getattr(self, 'replans', 0) + 1}: TCP offsets {steps} cm, "
+                                  f"turn {ang:.0f}° (from {', '.join(f'{v:.3f}' for v in T0[:3, 3])})")
 
     def initialise(self) -> None:
         self.replans = 0

@@ -118,3 +118,33 @@ def test_config_and_format_validation(tmp_path):
 
     assert main(["record", "--ops", "fly", "--out", str(tmp_path / "x")]) == 2
     assert main(["build", str(tmp_path / "empty_nonexistent"), "--out", str(tmp_path / "d")]) == 2
+
+
+def test_camera_views_names_and_modes():
+    from runtime.record import RecordOptions, camera_mode, camera_views
+
+    assert camera_views(("static", "ego")) == ("static", "ego")
+    assert camera_views(("static", "ego"), 2) == ("static", "ego", "static2", "ego2")
+    assert [camera_mode(v) for v in camera_views(("ego",), 3)] == ["ego"] * 3
+    RecordOptions(out="x", cameras=camera_views(("static", "ego"), 3))  # accepted
+    with pytest.raises(ValueError, match="views"):
+        camera_views(("static",), 0)
+    with pytest.raises(ValueError, match="camera mode"):
+        RecordOptions(out="x", cameras=("fisheye2",))
+
+
+def test_merge_keeps_split_and_samples(episodes, tmp_path):
+    from flow.data.cli import main
+    from flow.dataset import FlowDataset
+
+    build_dataset(episodes, tmp_path / "a", BuildConfig(), jobs=1, progress=False)
+    shutil.copytree(tmp_path / "a", tmp_path / "b")
+    assert main(["merge", str(tmp_path / "a"), str(tmp_path / "b"), "--out", str(tmp_path / "m")]) == 0
+    a, m = FlowDataset(str(tmp_path / "a"), split=None), FlowDataset(str(tmp_path / "m"), split=None)
+    assert len(m) == 2 * len(a)
+    np.testing.assert_array_equal(m[len(a)]["flow"], a[0]["flow"])  # second input offset by len(a)
+    man_a = json.loads((tmp_path / "a" / "manifest.json").read_text())
+    man_m = json.loads((tmp_path / "m" / "manifest.json").read_text())
+    for k, idx in man_a["split"].items():
+        assert man_m["split"][k] == idx + [i + len(a) for i in idx]
+    assert main(["merge", str(tmp_path / "nothing"), "--out", str(tmp_path / "m2")]) == 2

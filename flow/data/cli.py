@@ -25,6 +25,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--out", required=True, help="folder for the episode folders")
     r.add_argument("--camera", default="both", choices=("static", "ego", "both"))
+    r.add_argument("--views", type=int, default=1,
+                   help="independently drawn viewpoints per camera mode per demonstration (each its own episode)")
     r.add_argument("--fps", type=int, default=10, help="10 or 20")
     r.add_argument("--width", type=int, default=320)
     r.add_argument("--height", type=int, default=240)
@@ -55,6 +57,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--index", type=int, default=None)
     s.add_argument("--split", default=None, help="index within this split")
     s.add_argument("--out", required=True)
+    m = sub.add_parser("merge", help="one dataset over several built ones (shards referenced, split kept)")
+    m.add_argument("inputs", nargs="+", help="`data build` output folders")
+    m.add_argument("--out", required=True)
     return ap
 
 
@@ -87,7 +92,7 @@ def _config(args: argparse.Namespace):
 
 
 def _record(args: argparse.Namespace) -> int:
-    from runtime.record import SCENARIO_DIR, RecordOptions, demonstrator, record
+    from runtime.record import SCENARIO_DIR, RecordOptions, camera_views, demonstrator, record
 
     ops = list(ALL_OPS) if args.ops == "all" else [o.strip() for o in args.ops.split(",") if o.strip()]
     bad = [o for o in ops if o not in ALL_OPS]
@@ -95,7 +100,7 @@ def _record(args: argparse.Namespace) -> int:
         raise ValueError(f"--ops: unknown op {', '.join(bad)}; use {', '.join(ALL_OPS)} or `all`")
     if args.episodes < 1 or args.jobs < 1:
         raise ValueError("--episodes and --jobs must be ≥ 1")
-    cams = ("static", "ego") if args.camera == "both" else (args.camera,)
+    cams = camera_views(("static", "ego") if args.camera == "both" else (args.camera,), args.views)
     opts = RecordOptions(out=args.out, cameras=cams, fps=args.fps, width=args.width, height=args.height,
                          fov_deg=args.fov, n_instances=args.instances, rgb_ext=".png" if args.png else ".jpg",
                          keep_failed=args.keep_failed, with_gt=not args.no_gt, depth_noise_mm=args.depth_noise_mm,
@@ -159,12 +164,21 @@ def _show(args: argparse.Namespace) -> int:
     return 0
 
 
+def _merge(args: argparse.Namespace) -> int:
+    from flow.data.merge import merge_datasets
+
+    m = merge_datasets(args.inputs, args.out)
+    print(json.dumps({"out": args.out, **{k: m["build"][k] for k in ("n", "ops", "split")}}))
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(list(argv) if argv is not None else None)
     from flow.data.format import EpisodeError
 
     try:
-        return {"record": _record, "build": _build, "check": _check, "show": _show}[args.cmd](args)
+        return {"record": _record, "build": _build, "check": _check, "show": _show,
+                "merge": _merge}[args.cmd](args)
     except (ValueError, EpisodeError, FileNotFoundError, IndexError) as e:
         print(f"bridgeact data {args.cmd}: {e}", file=sys.stderr)
         return 2

@@ -22,6 +22,7 @@ from typing import Any, Callable
 import numpy as np
 
 SHIPPED_CHECKPOINT = Path(__file__).resolve().parent / "weights" / "bridgeact_flow.safetensors"
+SCENE_RADIUS_M = 0.35  # scene clouds keep this radius around the interaction (data engine and run time)
 HORIZON = 4  # frames per clip (paper: 4 frames over 1.5 s)
 CLIP_S = 1.5
 DT_S = CLIP_S / (HORIZON - 1)
@@ -69,6 +70,9 @@ class FlowPredictor:
     name = "base"
     horizon = HORIZON
     dt_s = DT_S
+    # re-predictions the closed loop may make in one step: a predictor whose horizon covers
+    # only part of the motion (a learned 1.5 s clip) needs many, a one-shot plan few
+    closed_loop_replans = 15
 
     def predict(self, query: FlowQuery, seed: int = 0) -> np.ndarray:
         raise NotImplementedError

@@ -45,6 +45,83 @@ def support_height(target: np.ndarray) -> tuple[float, bool]:
     return top, False
 
 
+def rim_geometry(pts: np.ndarray) -> tuple[np.ndarray, float, float, float]:
+    """An upright container's points (N, 3) → (rim centre xy (2,), radius, top z, bottom z).
+
+    The rim (top slab) is seen all round from an above camera even where the wall is one-sided,
+    so its bounding-box middle is the axis and its half extent the radius.
+    """
+    top = float(np.percentile(pts[:, 2], 97))
+    slab = pts[pts[:, 2] > top - 0.012]
+    if len(slab) < 5:
+        slab = pts
+    lo, hi = slab[:, :2].min(axis=0), slab[:, :2].max(axis=0)
+    return (lo + hi) / 2, float(np.mean(hi - lo)) / 2, top, float(pts[:, 2].min())
+
+
+def footprint(pts: np.ndarray) -> tuple[np.ndarray, float]:
+    """Points (N, 3) → (bounding-box middle xy (2,), half the smaller horizontal extent)."""
+    lo, hi = pts[:, :2].min(axis=0), pts[:, :2].max(axis=0)
+    return (lo + hi) / 2, float(np.min(hi - lo)) / 2
+
+
+def pour_lip(tool: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Held upright container (N, 3) and target (M, 3) → (lip point (3,), lip goal (3,), pour direction d (3,)).
+
+    The lip is the rim point facing the target; its goal is over the target's inner part (short
+    of the centre by 0.3 of the target's radius), high enough that the upright container's
+    bottom clears the target's rim.
+    """
+    c, r, top, bottom = rim_geometry(tool)
+    cg, rg = footprint(target)
+    d = np.array([*(cg - c), 0.0])
+    d /= max(np.linalg.norm(d), 1e-6)
+    lip = np.array([c[0], c[1], top]) + d * r
+    top_t = float(np.percentile(target[:, 2], 95))
+    goal = np.array([cg[0], cg[1], top_t + (top - bottom) + 0.02]) - d * 0.3 * rg
+    return lip, goal, d
+
+
+def knife_parts(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A knife's points (N, 3) → (u (3,): horizontal unit axis from the handle toward the blade,
+    handle centre (3,) at the handle's top, blade mask (N,)).
+
+    Seen from above, the handle's top face is wide (≈ 2 cm across the axis) and the blade thin
+    (its edge and one face project onto a few mm): the handle is the run of wide 1 cm bins.
+    """
+    c = pts[:, :2].mean(axis=0)
+    ax = np.linalg.svd(pts[:, :2] - c, full_matrices=False)[2][0]
+    s, lat = (pts[:, :2] - c) @ ax, (pts[:, :2] - c) @ np.array([-ax[1], ax[0]])
+    edges = np.arange(s.min(), s.max() + 0.01, 0.01)
+    k = np.clip(np.digitize(s, edges) - 1, 0, len(edges) - 1)
+    up = pts[:, 2] > float(np.percentile(pts[:, 2], 2)) + 0.006  # not the table's speckle at its foot
+    width = np.array([np.ptp(lat[(k == b) & up]) if np.sum((k == b) & up) >= 3 else 0.0 for b in range(len(edges))])
+    wide = np.flatnonzero(width > max(0.6 * width.max(), 0.008))
+    h0, h1 = edges[wide.min()], edges[wide.max()] + 0.01  # the handle's extent along the axis
+    if np.sum(s > h1) < np.sum(s < h0):  # the blade is on the side with more thin points
+        ax, s, h0, h1 = -ax, -s, -h1, -h0
+    u = np.array([ax[0], ax[1], 0.0])
+    hc = np.array([*(c + ax * (h0 + h1) / 2), float(np.percentile(pts[s <= h1, 2], 90))])
+    return u, hc, s > h1 + 0.003
+
+
+def bottom_f(pts: np.ndarray) -> float:
+    """The lowest seen point of an object standing on the table (z)."""
+    return float(pts[:, 2].min())
+
+
+def _across(u: np.ndarray, fruit: np.ndarray) -> float:
+    """Yaw (rad) turning the blade direction u (3,) across an elongated fruit's long axis (0 for round ones)."""
+    xy = fruit[:, :2] - fruit[:, :2].mean(axis=0)
+    _, sv, Vt = np.linalg.svd(xy, full_matrices=False)
+    if len(sv) < 2 or sv[0] < 1.6 * sv[1]:
+        return 0.0
+    want = np.array([-Vt[0][1], Vt[0][0]])  # perpendicular to the long axis
+    yaws = [np.arctan2(w[1], w[0]) - np.arctan2(u[1], u[0]) for w in (want, -want)]
+    yaws = [(y + np.pi) % (2 * np.pi) - np.pi for y in yaws]
+    return float(min(yaws, key=abs))
+
+
 def _toward_robot(c: np.ndarray) -> np.ndarray:
     """Unit horizontal vector from a point toward the robot base."""
     v = np.array([-c[0], -c[1], 0.0])
@@ -56,9 +133,33 @@ DIRECTIONS = {"away_from_robot": None, "toward_robot": None, "left": np.array([0
               "right": np.array([0.0, -1.0, 0.0])}
 
 
+def push_direction(name: str, c: np.ndarray) -> np.ndarray:
+    """Unit horizontal push direction for a `direction` word at target centroid `c` (world)."""
+    u = DIRECTIONS.get(name)
+    if u is None:
+        u = _toward_robot(c) * (1.0 if name == "toward_robot" else -1.0)
+    return u
+
+
+def push_contact(target: np.ndarray, u: np.ndarray, standoff_m: float = 0.025) -> np.ndarray:
+    """Where the pusher goes before the stroke: behind `target` (N, 3) w.r.t. `u`, low.
+
+    Partial views bias the mean toward the camera, so the extent's midpoint along `u` is the centre.
+    """
+    cg = target.mean(0)
+    along = target @ u
+    lo, hi = float(along.min()), float(along.max())
+    mid = cg + u * ((lo + hi) / 2 - float(cg @ u))
+    contact = mid - u * ((hi - lo) / 2 + standoff_m)
+    bottom = float(target[:, 2].min())
+    contact[2] = max(min(float(np.percentile(target[:, 2], 40)), bottom + 0.02), 0.02)
+    return contact
+
+
 @register_flow("keypoint")
 class KeypointFlow(FlowPredictor):
     name = "keypoint"
+    closed_loop_replans = 4  # each prediction is the whole motion
 
     def __init__(self, horizon: int = HORIZON, carry_clearance_m: float = 0.06) -> None:
         self.horizon = horizon
@@ -88,13 +189,8 @@ class KeypointFlow(FlowPredictor):
             path = _polyline(T, [zero, u * dist])
             return path, path, rot
         if q.op == "push":
-            name = p.get("direction", "away_from_robot")
-            u = DIRECTIONS.get(name)
-            if u is None:
-                u = _toward_robot(cg) * (1.0 if name == "toward_robot" else -1.0)
-            half = float(np.max(np.abs((tgt - cg) @ u)))
-            contact = cg - u * (half + 0.02)
-            contact[2] = max(float(np.percentile(tgt[:, 2], 40)), 0.02)
+            u = push_direction(p.get("direction", "away_from_robot"), cg)
+            contact = push_contact(tgt, u)
             dist = float(p.get("distance_m", 0.1))
             above = contact + [0, 0, 0.08]
             kps = [zero, above - ct, contact - ct, contact + u * dist - ct]
@@ -106,12 +202,26 @@ class KeypointFlow(FlowPredictor):
                    [cg[0] - ct[0], cg[1] - ct[1], dz - 0.015]]
             return _polyline(T, kps), still, rot
         if q.op == "cut":
-            tip = float(tool[:, 2].min())
-            fruit_bottom = float(tgt[:, 2].min())
-            d = np.array([cg[0] - ct[0], cg[1] - ct[1], 0.0])
-            kps = [zero, d + [0, 0, top + 0.04 - tip], d + [0, 0, (top + fruit_bottom) / 2 - tip],
-                   d + [0, 0, fruit_bottom - 0.005 - tip]]
-            return _polyline(T, kps), still, rot
+            u, hc, blade = knife_parts(tool)
+            if blade.sum() < 3:  # no blade seen: bring the tool's centre over the fruit, then down
+                tip = float(tool[:, 2].min())
+                d = np.array([cg[0] - ct[0], cg[1] - ct[1], 0.0])
+                kps = [zero, d + [0, 0, top + 0.04 - tip], d + [0, 0, top + 0.01 - tip], d + [0, 0, bottom_f(tgt) - tip]]
+                return _polyline(T, kps), still, rot
+            # the blade's point at 55 % of its length goes over the fruit's centre (the blade turned
+            # across an elongated fruit), just above its top, then down through it to its bottom
+            bs = (tool[blade, :2] - hc[:2]) @ u[:2]
+            # the knife rests on its edge: its lowest seen point stands for the edge's height
+            pivot = np.array([*(hc[:2] + u[:2] * (bs.min() + 0.55 * np.ptp(bs))), float(tool[:, 2].min())])
+            cf, _ = footprint(tgt)
+            Rz = Rotation.from_rotvec([0.0, 0.0, _across(u, tgt)]).as_matrix()
+            path = np.zeros((T, 3))
+            goals = [top + 0.05, top + 0.012, bottom_f(tgt) - 0.003]
+            for t in range(1, T):
+                z = goals[min(len(goals) - 1, t - 1 + max(0, len(goals) - (T - 1)))]
+                rot[t] = Rz
+                path[t] = np.array([cf[0], cf[1], z]) + Rz @ (ct - pivot) - ct  # pivot → goal, turned by Rz
+            return path, still, rot
         if q.op == "hang_on":
             peg = tgt[np.argmax(tgt @ np.r_[_toward_robot(cg)[:2], 0.0] + 0.5 * tgt[:, 2])]  # peg tip
             u = _toward_robot(cg)
@@ -119,15 +229,16 @@ class KeypointFlow(FlowPredictor):
             kps = [zero, d + u * 0.08 + [0, 0, 0.03], d + [0, 0, 0.03], d - u * 0.03 - [0, 0, 0.0]]
             return _polyline(T, kps), still, rot
         if q.op == "pour":
+            # lift straight up, carry the lip over the target (starting to tilt), tilt about the lip
             angle = np.radians(float(p.get("angle_deg", 110.0)))
-            above = np.array([cg[0], cg[1], top + 0.08 + (ct[2] - bottom)])
-            side = _toward_robot(cg)
-            d = above + side * 0.03 - ct
-            kps = [zero, d * 0.5 + [0, 0, 0.05], d, d]
-            axis = np.cross([0.0, 0.0, 1.0], -side)  # tilt the mouth toward the target
-            rot[-1] = Rotation.from_rotvec(axis / np.linalg.norm(axis) * angle).as_matrix()
-            rot[-2] = Rotation.from_rotvec(axis / np.linalg.norm(axis) * angle * 0.5).as_matrix()
-            return _polyline(T, kps), still, rot
+            lip, goal, d = pour_lip(tool, tgt)
+            axis = np.cross([0.0, 0.0, 1.0], d)  # z × d: tips the opening toward d
+            path = np.zeros((T, 3))
+            path[1:-2] = [0.0, 0.0, goal[2] - lip[2]]
+            for t, frac in ((T - 2, 0.3), (T - 1, 1.0)):
+                rot[t] = Rotation.from_rotvec(axis * angle * frac).as_matrix()
+                path[t] = goal + rot[t] @ (ct - lip) - ct  # points p → goal + R (p − lip)
+            return path, still, rot
         if q.op == "grasp":
             return still, still, rot
         raise ValueError(f"the keypoint baseline has no keypoints for op `{q.op}`")

@@ -47,9 +47,25 @@ class Observation:
         rgb = self.rgb[vs, us][ok].astype(np.float32) / 255.0
         return p_world.astype(np.float32), rgb
 
-    def scene_cloud(self, n: int = 2048, seed: int = 0) -> np.ndarray:
-        """(n, 6) xyz+rgb subsample of the whole view."""
-        p, c = self.points(stride=2)
+    def scene_cloud(self, n: int = 2048, seed: int = 0, centre: np.ndarray | None = None,
+                    radius_m: float | None = None, exclude_self: bool = False,
+                    extra: np.ndarray | None = None, extra_rgb: tuple[float, float, float] = (0.6, 0.6, 0.62)
+                    ) -> np.ndarray:
+        """(n, 6) xyz+rgb subsample of the view (world frame).
+
+        Optionally only within `radius_m` of `centre`, without the robot's own pixels
+        (`self_mask`), and with `extra` (M, 3) points appended in colour `extra_rgb` —
+        how the data engine builds training scenes (interaction region, the hand replaced
+        by a gripper-like proxy), so a model sees the same kind of cloud at run time.
+        """
+        keep = ~self.self_mask if (exclude_self and self.self_mask is not None) else None
+        p, c = self.points(keep, stride=2)
+        if centre is not None and radius_m is not None:
+            near = np.linalg.norm(p - np.asarray(centre, np.float32), axis=1) < radius_m
+            p, c = p[near], c[near]
+        if extra is not None and len(extra):
+            p = np.concatenate([p, np.asarray(extra, np.float32)])
+            c = np.concatenate([c, np.tile(np.asarray(extra_rgb, np.float32), (len(extra), 1))])
         rng = np.random.default_rng(seed)
         idx = rng.choice(len(p), size=n, replace=len(p) < n) if len(p) else np.zeros(0, int)
         return np.concatenate([p[idx], c[idx]], axis=1) if len(p) else np.zeros((0, 6), np.float32)

@@ -154,11 +154,16 @@ class RGBDGrounder(Grounder):
             from scipy.spatial import cKDTree
 
             tree = cKDTree(pts[best_sel])
+            c_obj = pts[best_sel].mean(axis=0)
+            toward = -c_obj[:2] / max(float(np.linalg.norm(c_obj[:2])), 1e-6)  # toward the robot base
+            front = float(np.max((pts[best_sel][:, :2] - c_obj[:2]) @ toward))
             for c in range(labels.max() + 1):
                 other = (labels == c) & ~best_sel
                 if 0 < other.sum() < 0.15 * best_sel.sum():
-                    d, _ = tree.query(pts[other], k=1, distance_upper_bound=0.03)
-                    if np.isfinite(d).any():
+                    d, _ = tree.query(pts[other], k=1, distance_upper_bound=0.08)
+                    ahead = float(np.median((pts[other][:, :2] - c_obj[:2]) @ toward)) - front
+                    # bars stand up to ~7 cm off the front on posts the camera may not resolve
+                    if np.isfinite(d).any() and (d.min() < 0.03 or -0.01 < ahead < 0.08):
                         best_sel = best_sel | other
             handle = self._handle(pts, best_sel)
             if handle is not None:
@@ -179,12 +184,18 @@ class RGBDGrounder(Grounder):
         """
         obj = pts[sel]
         c = obj.mean(axis=0)
-        u = np.array([-c[0], -c[1], 0.0])
-        u /= max(np.linalg.norm(u), 1e-6)  # horizontal, toward the robot base
-        s = (obj - c) @ u  # (N,) how far toward the robot
-        top = float(s.max())
         nb = int(max_depth_m / bin_m)
-        counts = np.histogram(s, bins=nb, range=(top - nb * bin_m, top))[0][::-1]  # front → back
+        base = np.arctan2(-c[1], -c[0])  # horizontal direction toward the robot base
+        best = None
+        for da in np.radians(np.arange(-35.0, 35.1, 2.5)):  # the front face's normal: where it is sharpest
+            u_ = np.array([np.cos(base + da), np.sin(base + da), 0.0])
+            s_ = (obj - c) @ u_  # (N,) how far toward the robot
+            top_ = float(s_.max())
+            counts_ = np.histogram(s_, bins=nb, range=(top_ - nb * bin_m, top_))[0][::-1]  # front → back
+            sharp = float(counts_.max()) / max(float(counts_.sum()), 1.0)
+            if best is None or sharp > best[0]:
+                best = (sharp, u_, s_, top_, counts_)
+        _, u, s, top, counts = best
         cut = None
         for k in range(2, nb):
             if counts[k] >= max(3.0 * counts[:k].mean(), 25):

@@ -96,6 +96,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--embodiment", default="franka", choices=EMBODIMENTS,
                    help="scripted policy: franka (default) or hand (floating two-finger hand)")
     p.add_argument("--planner", default=None, help=planner_help)
+    p.add_argument("--also", action="append", default=[], metavar="KEY=VALUE[,KEY=VALUE]",
+                   help="add a comparison column with these options changed (keys: policy, grounder, flow, "
+                        "embodiment), e.g. --also flow=keypoint --also policy=scripted; repeatable")
     p.add_argument("--json", metavar="OUT.json", default=None)
     p = sub.add_parser("trace", help="draw a Rerun recording's behaviour-tree timeline as a PNG")
     p.add_argument("rrd")
@@ -119,6 +122,8 @@ def _check_names(args: argparse.Namespace) -> None:
             continue
         if v is not None and v not in known:
             raise BadInput(f"--{attr}: `{v}` is not a known {attr}. Use one of: {', '.join(known)}.")
+    if getattr(args, "embodiment", "franka") not in EMBODIMENTS:
+        raise BadInput(f"--embodiment: `{args.embodiment}` is not known. Use one of: {', '.join(EMBODIMENTS)}.")
     if getattr(args, "embodiment", "franka") != "franka" and getattr(args, "policy", None) != "scripted":
         raise BadInput(f"--embodiment {args.embodiment}: only the scripted policy drives other embodiments; "
                        "add --policy scripted.")
@@ -200,19 +205,29 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def cmd_regress(args: argparse.Namespace) -> int:
-    from runtime.regress import collect, format_table, regress
+    from runtime.regress import collect, compare, format_comparison, format_table, parse_variant
 
     _check_names(args)
     if args.seeds < 1 or args.jobs < 1:
         raise BadInput("--seeds and --jobs must be ≥ 1.")
+    base = {"policy": args.policy, "grounder": args.grounder, "flow": args.flow, "embodiment": args.embodiment}
+    try:
+        configs = [base] + [parse_variant(v, base) for v in args.also]
+    except ValueError as e:
+        raise BadInput(str(e)) from None
+    for cfg in configs[1:]:
+        _check_names(argparse.Namespace(**{**vars(args), **cfg}))
     files = collect(args.paths)
     if not files:
         raise BadInput(f"no scenario files (*.yaml) under {' '.join(args.paths)}.")
     scns = [_load(str(f), None) for f in files]
-    report = regress(scns, args.seeds, args.jobs, policy=args.policy, grounder=args.grounder,
-                     flow=args.flow, planner=args.planner, resolve=resolve_steps, embodiment=args.embodiment)
-    _write_json(args.json, report)
-    print(format_table(report))
+    reports = compare(scns, args.seeds, args.jobs, configs, args.planner, resolve_steps)
+    if len(reports) == 1:
+        _write_json(args.json, reports[0])
+        print(format_table(reports[0]))
+    else:  # CONTRACTS §4 keys for the base configuration, the variants under "compare"
+        _write_json(args.json, {**reports[0], "compare": reports[1:]})
+        print(format_comparison(reports))
     return 0
 
 

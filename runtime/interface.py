@@ -64,6 +64,17 @@ class RobotInterface:
         except Unreachable:
             return False
 
+    def reachable_chain(self, Ts: list[np.ndarray]) -> bool:
+        """Whether the arm can pass through the T_world_ee poses in turn from its commanded joints
+        (IK seeded with the previous pose's solution, within joint limits, as the controller tracks)."""
+        q = None
+        for T in Ts:
+            res = self._w.robot.ik(T, q_seed=q, iters=8)
+            if not (res.within_limits and res.pos_err_m <= 5e-3 and res.rot_err_rad <= 0.05):
+                return False
+            q = res.q
+        return True
+
     def motion_done(self, tol_m: float = 0.004) -> bool:
         return self._w.controller.done and self._w.controller.tracking_error_m() < tol_m
 

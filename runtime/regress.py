@@ -1,4 +1,9 @@
-"""Regression runner: scenario files × seeds → success table + CONTRACTS §4 JSON."""
+"""Regression runner: scenario files × seeds → success table + CONTRACTS §4 JSON.
+
+`compare()` runs several configurations (the base options plus `--also` variants,
+e.g. `flow=keypoint`, `policy=scripted`) over the same scenarios and seeds in one
+worker pool and prints them side by side.
+"""
 from __future__ import annotations
 
 import multiprocessing as mp
@@ -7,12 +12,35 @@ from typing import Any, Callable, Sequence
 
 from tqdm import tqdm
 
+CONFIG_KEYS = ("policy", "grounder", "flow", "embodiment")
+
 
 def collect(paths: Sequence[str]) -> list[Path]:
     out: list[Path] = []
     for p in map(Path, paths):
         out += sorted(p.glob("*.yaml")) if p.is_dir() else [p]
     return out
+
+
+def parse_variant(text: str, base: dict[str, str]) -> dict[str, str]:
+    """`flow=keypoint,policy=scripted` → the base options with those keys replaced."""
+    out = dict(base)
+    for part in text.split(","):
+        key, sep, value = part.partition("=")
+        key = key.strip()
+        if not sep or key not in CONFIG_KEYS or not value.strip():
+            raise ValueError(f"--also `{text}`: expected KEY=VALUE[,KEY=VALUE] with KEY one of "
+                             f"{', '.join(CONFIG_KEYS)}, e.g. `--also flow=keypoint`")
+        out[key] = value.strip()
+    return out
+
+
+def label(cfg: dict[str, str], base: dict[str, str] | None = None) -> str:
+    """Short column name: the keys that differ from `base` (all of them for the base itself)."""
+    keys = [k for k in CONFIG_KEYS if base is None or cfg[k] != base[k]] or list(CONFIG_KEYS)
+    if base is None:
+        keys = [k for k in ("policy", "flow") if k in cfg]
+    return " ".join(f"{k}={Path(cfg[k]).name if k == 'flow' else cfg[k]}" for k in keys)
 
 
 def _one(job: tuple) -> dict[str, Any]:
@@ -23,25 +51,49 @@ def _one(job: tuple) -> dict[str, Any]:
                                             embodiment=embodiment))
 
 
-def regress(scns: list, seeds: int, jobs: int, policy: str, grounder: str, flow: str,
-            planner: str | None, resolve: Callable, embodiment: str = "franka") -> dict[str, Any]:
-    work = []
-    for scn in scns:
-        steps = resolve(scn, planner)
-        work += [(scn, steps, s, policy, grounder, flow, embodiment) for s in range(seeds)]
+def _summarise(results: list[dict[str, Any]], cfg: dict[str, Any], seeds: int) -> dict[str, Any]:
+    summary: dict[str, dict[str, int]] = {}
+    for r in results:
+        s = summary.setdefault(r["scenario"], {"success": 0, "runs": 0, "recovery_tried": 0, "recovered": 0})
+        s["runs"] += 1
+        s["success"] += int(r["success"])
+        tried = sum(int(st.get("recoveries", 0)) for st in r.get("steps", [])) > 0
+        s["recovery_tried"] += int(tried)
+        s["recovered"] += int(tried and r["success"])
+    return {"results": results, "summary": summary, "options": {**cfg, "seeds": seeds}}
+
+
+def compare(scns: list, seeds: int, jobs: int, configs: list[dict[str, str]], planner: str | None,
+            resolve: Callable) -> list[dict[str, Any]]:
+    """→ one report (as `regress`) per configuration, all runs in one pool."""
+    work, owner = [], []
+    for ci, cfg in enumerate(configs):
+        for scn in scns:
+            steps = resolve(scn, planner)
+            for s in range(seeds):
+                work.append((scn, steps, s, cfg["policy"], cfg["grounder"], cfg["flow"], cfg["embodiment"]))
+                owner.append(ci)
     if jobs > 1:
         with mp.get_context("spawn").Pool(jobs) as pool:
             results = list(tqdm(pool.imap(_one, work), total=len(work), desc="regress"))
     else:
         results = [_one(j) for j in tqdm(work, desc="regress")]
-    summary: dict[str, dict[str, int]] = {}
-    for r in results:
-        s = summary.setdefault(r["scenario"], {"success": 0, "runs": 0})
-        s["runs"] += 1
-        s["success"] += int(r["success"])
-    return {"results": results, "summary": summary,
-            "options": {"policy": policy, "grounder": grounder, "flow": flow, "seeds": seeds,
-                        "embodiment": embodiment}}
+    return [_summarise([r for r, o in zip(results, owner) if o == ci], cfg, seeds) for ci, cfg in enumerate(configs)]
+
+
+def regress(scns: list, seeds: int, jobs: int, policy: str, grounder: str, flow: str,
+            planner: str | None, resolve: Callable, embodiment: str = "franka") -> dict[str, Any]:
+    cfg = {"policy": policy, "grounder": grounder, "flow": flow, "embodiment": embodiment}
+    return compare(scns, seeds, jobs, [cfg], planner, resolve)[0]
+
+
+def _failures(report: dict[str, Any]) -> list[str]:
+    fails: dict[str, int] = {}
+    for r in report["results"]:
+        if r["failure"]:
+            key = f"{r['scenario']}: {r['failure']['reason'][:70]}"
+            fails[key] = fails.get(key, 0) + 1
+    return [f"  {n}× {k}" for k, n in sorted(fails.items(), key=lambda x: -x[1])]
 
 
 def format_table(report: dict[str, Any]) -> str:
@@ -49,14 +101,37 @@ def format_table(report: dict[str, Any]) -> str:
     head = f"policy={o['policy']} grounder={o['grounder']} flow={o['flow']} seeds={o['seeds']}"
     if o.get("embodiment", "franka") != "franka":
         head += f" embodiment={o['embodiment']}"
-    rows = [head, f"{'scenario':<32} {'success':>9}", "-" * 42]
+    rows = [head, f"{'scenario':<32} {'success':>9} {'recovered':>10}", "-" * 53]
     for name, s in report["summary"].items():
-        rows.append(f"{name:<32} {s['success']:>4}/{s['runs']:<4}")
-    fails: dict[str, int] = {}
-    for r in report["results"]:
-        if r["failure"]:
-            key = f"{r['scenario']}: {r['failure']['reason'][:70]}"
-            fails[key] = fails.get(key, 0) + 1
+        rec = f"{s['recovered']}/{s['recovery_tried']}" if s["recovery_tried"] else "-"
+        rows.append(f"{name:<32} {s['success']:>4}/{s['runs']:<4} {rec:>10}")
+    fails = _failures(report)
     if fails:
-        rows += ["", "failures:"] + [f"  {n}× {k}" for k, n in sorted(fails.items(), key=lambda x: -x[1])]
+        rows += ["", "failures:"] + fails
+    return "\n".join(rows)
+
+
+def format_comparison(reports: list[dict[str, Any]]) -> str:
+    """Side-by-side success table; `recovered` = runs saved by a recovery / runs that tried one."""
+    base = {k: reports[0]["options"][k] for k in CONFIG_KEYS}
+    cols = [label(base)] + [label({k: r["options"][k] for k in CONFIG_KEYS}, base) for r in reports[1:]]
+    w = max(12, *(len(c) for c in cols)) + 2
+    o = reports[0]["options"]
+    rows = [f"grounder={o['grounder']} seeds={o['seeds']}  (cells: success/runs; [recovered/tried])",
+            f"{'scenario':<28}" + "".join(f"{c:>{w}}" for c in cols), "-" * (28 + w * len(cols))]
+    total = [[0, 0] for _ in reports]
+    for name in reports[0]["summary"]:
+        cells = []
+        for k, r in enumerate(reports):
+            s = r["summary"].get(name, {"success": 0, "runs": 0, "recovery_tried": 0, "recovered": 0})
+            total[k][0] += s["success"]
+            total[k][1] += s["runs"]
+            rec = f" [{s['recovered']}/{s['recovery_tried']}]" if s["recovery_tried"] else ""
+            cells.append(f"{s['success']}/{s['runs']}{rec}")
+        rows.append(f"{name:<28}" + "".join(f"{c:>{w}}" for c in cells))
+    rows += ["-" * (28 + w * len(cols)), f"{'total':<28}" + "".join(f"{f'{a}/{b}':>{w}}" for a, b in total)]
+    for c, r in zip(cols, reports):
+        fails = _failures(r)
+        if fails:
+            rows += ["", f"failures ({c}):"] + fails
     return "\n".join(rows)

@@ -15,7 +15,6 @@ from py_trees.common import Access, Status
 from flow.base import FlowQuery
 from grounding.base import GroundingError, Region
 from skills.context import SkillContext
-from skills.grasp import GraspConfig, pregrasp, sample_grasps, sample_handle_grasps
 from skills.kabsch import flow_to_transforms
 from skills.registry import SKILLS
 
@@ -49,19 +48,6 @@ class StepBehaviour(py_trees.behaviour.Behaviour):
         self.feedback_message = reason
         self.ctx.event(self.step, f"{self.name}: {reason}", "WARN")
         return Status.FAILURE
-
-
-def _obstacles(ctx: SkillContext, obs, exclude: str) -> np.ndarray:
-    """Points of everything but the table, the robot and `exclude` (for grasp collision checks)."""
-    pts = []
-    for oid in ctx.objects:
-        if oid == exclude:
-            continue
-        try:
-            pts.append(ctx.grounder.ground(obs, oid, ctx.text(oid)).points)
-        except GroundingError:
-            continue
-    return np.concatenate(pts) if pts else np.zeros((0, 3), np.float32)
 
 
 class Ground(StepBehaviour):
@@ -117,87 +103,6 @@ class Survey(py_trees.behaviour.Behaviour):
         return Status.SUCCESS
 
 
-class PlanGrasp(StepBehaviour):
-    """Antipodal grasp sampling on the grounded target → `/step<i>/grasps` (best first)."""
-
-    def __init__(self, ctx: SkillContext, step: int, object_id: str) -> None:
-        super().__init__("Plan grasp", ctx, step, reads=("target_region", "obs"), writes=("grasps",))
-        self.object_id = object_id
-
-    def update(self) -> Status:
-        region: Region = self.get("target_region")
-        if region.part is not None and "handle" in region.part:  # a grounded handle: grasp it from the front
-            cands = sample_handle_grasps(region.points, self.ctx.robot.reachable)
-        else:
-            obstacles = _obstacles(self.ctx, self.get("obs"), self.object_id)
-            cands = sample_grasps(region.points, obstacles, self.ctx.robot.reachable, GraspConfig())
-        if not cands:
-            return self.fail("no reachable, collision-free grasp on the target")
-        self.put("grasps", cands)
-        if self.ctx.tracer is not None:
-            self.ctx.tracer.log_grasp(f"/world/grasps/step{self.step}", cands[0].T_world_ee, cands[0].width_m)
-        self.feedback_message = f"{len(cands)} candidates, best width {cands[0].width_m * 100:.1f} cm"
-        return Status.SUCCESS
-
-
-class ExecuteGrasp(StepBehaviour):
-    """pregrasp → approach → close → verify (finger gap); one regrasp with the next candidate."""
-
-    PHASES = ("pregrasp", "approach", "close", "verify")
-
-    def __init__(self, ctx: SkillContext, step: int, object_id: str) -> None:
-        super().__init__("Execute grasp", ctx, step, reads=("grasps",), writes=("/held",))
-        self.object_id = object_id
-
-    def initialise(self) -> None:
-        self.attempt, self.cand = 0, 0
-        self._start()
-
-    def _start(self) -> None:
-        grasps = self.get("grasps")
-        self.g = grasps[min(self.cand, len(grasps) - 1)]
-        self.phase, self.t_phase = "open", self.ctx.robot.sim_time
-        self.ctx.robot.set_gripper(0.08)
-
-    def _go(self, phase: str, T: np.ndarray, speed: float = 1.0) -> None:
-        self.phase, self.t_phase = phase, self.ctx.robot.sim_time
-        self.ctx.robot.move_to(T, speed)
-
-    def update(self) -> Status:
-        r, now = self.ctx.robot, self.ctx.robot.sim_time
-        try:
-            if self.phase == "open" and now - self.t_phase > 0.3:
-                self._go("pregrasp", self.g.pregrasp())
-            elif self.phase == "pregrasp" and r.motion_done():
-                self._go("approach", self.g.T_world_ee, speed=0.4)
-            elif self.phase == "approach" and r.motion_done():
-                r.set_gripper(0.0)
-                self.phase, self.t_phase = "close", now
-            elif self.phase == "close" and now - self.t_phase > 0.6:
-                w = r.gripper_width()
-                if w > 0.003:
-                    self.put("/held", self.object_id)
-                    self.feedback_message = f"holding, finger gap {w * 100:.1f} cm"
-                    return Status.SUCCESS
-                if self.attempt >= 1:
-                    return self.fail(f"grasp missed twice (finger gap {w * 1000:.0f} mm)")
-                self.attempt += 1
-                self.cand += 1
-                self.ctx.recover(self.step, f"grasp missed (gap {w * 1000:.0f} mm); regrasp with candidate {self.cand}")
-                r.set_gripper(0.08)
-                self._go("retreat", pregrasp(r.commanded_tcp(), 0.08))
-            elif self.phase == "retreat" and r.motion_done():
-                self._start()
-        except Exception as e:  # Unreachable and friends: report, never crash the tree
-            return self.fail(f"{self.phase}: {e}")
-        self.feedback_message = self.phase
-        return Status.RUNNING
-
-    def terminate(self, new_status: Status) -> None:
-        if new_status == Status.INVALID:
-            self.ctx.robot.hold()
-
-
 def _moving_rows(op: str, nt: int, ng: int) -> np.ndarray:
     """Rows of the flow that move rigidly with the hand (tool rows first)."""
     spec = SKILLS[op]
@@ -208,11 +113,16 @@ def _moving_rows(op: str, nt: int, ng: int) -> np.ndarray:
     return rows
 
 
+def held_points(T_world_ee: np.ndarray, pts_ee: np.ndarray) -> np.ndarray:
+    """Held-object model points (N, 3) in the TCP frame → world, at the hand pose T_world_ee."""
+    return (pts_ee @ T_world_ee[:3, :3].T + T_world_ee[:3, 3]).astype(np.float32)
+
+
 class PredictFlow(StepBehaviour):
     """Queries (tool:target = 3:1) + scene cloud → flow (Nq, T, 3) → `/step<i>/flow`."""
 
     def __init__(self, ctx: SkillContext, step: int, op: str, params: dict, text: str, n_queries: int = 128) -> None:
-        super().__init__("Predict flow", ctx, step, reads=("tool_region", "target_region", "obs"),
+        super().__init__("Predict flow", ctx, step, reads=("tool_region", "target_region", "obs", "/held_model"),
                          writes=("flow", "flow_rows", "T_ee0"))
         self.op, self.params, self.text, self.nq = op, params, text, n_queries
         self.attempt = 0
@@ -225,9 +135,18 @@ class PredictFlow(StepBehaviour):
         tool_region: Region | None = self.get("tool_region")
         tool_pts = tool_region.points if (tool_region is not None and SKILLS[self.op].kind == "o2o") \
             else ctx.robot.gripper_points(nt)
+        model = self.get("/held_model")
+        if model is not None and tool_region is not None and model[0] == tool_region.object_id:
+            tool_pts = held_points(ctx.robot.tcp(), model[1])  # the whole held object, blade included
         tq = tool_pts[rng.choice(len(tool_pts), nt, replace=len(tool_pts) < nt)]
         gq = target.points[rng.choice(len(target.points), ng, replace=len(target.points) < ng)]
-        scene = self.get("obs").scene_cloud(ctx.n_scene_points, seed=ctx.seed + self.step)
+        # the training scenes' kind of cloud: the interaction region, the robot replaced by its finger pads
+        from flow.base import SCENE_RADIUS_M
+
+        pads = ctx.robot.gripper_points(64)
+        scene = self.get("obs").scene_cloud(ctx.n_scene_points, seed=ctx.seed + self.step,
+                                            centre=np.concatenate([tq, gq]).mean(0), radius_m=SCENE_RADIUS_M,
+                                            exclude_self=True, extra=pads)
         q = FlowQuery(scene=scene, tool=tq, target=gq, text=self.text, op=self.op, params=self.params)
         flow = ctx.flow.predict(q, seed=ctx.seed + 7 * self.step + seed_offset)
         rows = _moving_rows(self.op, nt, ng)
@@ -281,20 +200,29 @@ class ExecuteFlow(StepBehaviour):
 
     Closed loop: when the horizon's waypoints are used up the step re-grounds,
     re-predicts and continues until `done()` (the op's observed post-condition)
-    holds, or fails after `max_replans` predictions (progress stalled).
+    holds, or fails when progress stalls: after `max_replans` re-predictions (default: the
+    predictor's `closed_loop_replans` — a one-shot keypoint plan needs few, a learned
+    1.5 s horizon many) or when the last `stall_window` predictions moved the TCP less
+    than `stall_m` in all. Each prediction's rotation is kept only where it is significant
+    against the rigid fit's residual (`rotation_snr`), so noisy flow on a small rigid set
+    (the two finger pads) does not turn the hand.
     """
 
+    stall_window, stall_m, rotation_snr = 3, 0.015, 2.0
+
     def __init__(self, ctx: SkillContext, step: int, op: str, predictor: PredictFlow, ground: list[Ground],
-                 done, max_replans: int = 4, waypoint_timeout_s: float = 4.0) -> None:
+                 done, max_replans: int | None = None, waypoint_timeout_s: float = 4.0) -> None:
         super().__init__("Execute flow", ctx, step, reads=("flow", "flow_rows", "T_ee0"))
         self.op, self.predictor, self.grounders, self.done = op, predictor, ground, done
+        if max_replans is None:
+            max_replans = int(getattr(ctx.flow, "closed_loop_replans", 4))
         self.max_replans, self.waypoint_timeout_s = max_replans, waypoint_timeout_s
         self.t_waypoint = 0.0
         self.holding = SKILLS[op].holds is not None
 
     def _load(self) -> None:
         flow, rows, T0 = self.get("flow"), self.get("flow_rows"), self.get("T_ee0")
-        Ts = flow_to_transforms(flow, rows)  # (T, 4, 4) world-frame motion of the rigid set
+        Ts = flow_to_transforms(flow, rows, rotation_snr=self.rotation_snr)  # (T, 4, 4) world-frame motion
         self.waypoints = [Ts[t] @ T0 for t in range(1, len(Ts))]  # T_world_ee per frame
         self.i = -1
         steps = " → ".join("(" + ", ".join(f"{v * 100:+.1f}" for v in W[:3, 3] - T0[:3, 3]) + ")"
@@ -305,6 +233,7 @@ class ExecuteFlow(StepBehaviour):
 
     def initialise(self) -> None:
         self.replans = 0
+        self.starts = [self.ctx.robot.tcp()[:3, 3].copy()]  # TCP where each prediction began
         self._load()
 
     def _next(self) -> None:
@@ -336,6 +265,11 @@ class ExecuteFlow(StepBehaviour):
                 return Status.SUCCESS
             if self.replans >= self.max_replans:
                 return self.fail(f"progress stalled after {self.replans + 1} predictions: {reason}")
+            self.starts.append(r.tcp()[:3, 3].copy())
+            if len(self.starts) > self.stall_window and \
+                    np.linalg.norm(self.starts[-1] - self.starts[-1 - self.stall_window]) < self.stall_m:
+                return self.fail(f"progress stalled (the last {self.stall_window} predictions moved the hand "
+                                 f"< {self.stall_m * 100:.1f} cm) after {self.replans + 1} predictions: {reason}")
             self.replans += 1
             for g in self.grounders:
                 if g.update() != Status.SUCCESS:
@@ -352,28 +286,11 @@ class ExecuteFlow(StepBehaviour):
             self.ctx.robot.hold()
 
 
-class GraspLost(StepBehaviour):
-    """Recovery gate: SUCCESS (go and regrasp) only when the step failed because the hand is empty."""
-
-    def __init__(self, ctx: SkillContext, step: int, object_id: str) -> None:
-        super().__init__("Grasp lost?", ctx, step, writes=("/held",))
-        self.object_id = object_id
-
-    def update(self) -> Status:
-        if self.ctx.robot.gripper_width() >= 0.003:
-            self.feedback_message = "the hand still holds something: no regrasp"
-            return Status.FAILURE
-        self.put("/held", None)
-        self.ctx.recover(self.step, f"grasp on `{self.object_id}` lost; regrasp once and retry the step")
-        self.ctx.robot.set_gripper(0.08)
-        return Status.SUCCESS
-
-
 class Release(StepBehaviour):
     """Open the gripper, wait, retreat upward; clears `/held`."""
 
     def __init__(self, ctx: SkillContext, step: int, retreat_m: float = 0.1) -> None:
-        super().__init__("Release", ctx, step, writes=("/held",))
+        super().__init__("Release", ctx, step, writes=("/held", "/held_model"))
         self.retreat_m = retreat_m
 
     def initialise(self) -> None:
@@ -392,6 +309,7 @@ class Release(StepBehaviour):
             self.phase = "retreat"
         elif self.phase == "retreat" and r.motion_done():
             self.put("/held", None)
+            self.put("/held_model", None)
             return Status.SUCCESS
         return Status.RUNNING
 

@@ -21,6 +21,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 MAX_OPEN_M = 0.08
+HANDLE_OPEN_M = 0.05  # opening around a handle bar: the back finger fits between the bar and the front
 R_HOME = np.array([[1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]])  # TCP z down, closing axis = −world y
 
 
@@ -31,6 +32,8 @@ class GraspCandidate:
     score: float
     yaw_rad: float
     approach: np.ndarray | None = None  # (3,) world approach direction; None = straight down
+    object_points: np.ndarray | None = None  # (N, 3) world points of the object as planned (held model)
+    open_m: float = MAX_OPEN_M  # finger opening for the approach (handles: narrow, to fit behind the bar)
 
     def pregrasp(self, d: float = 0.12) -> np.ndarray:
         """T_world_ee backed off `d` against the approach direction."""
@@ -112,6 +115,61 @@ def sample_grasps(region_pts: np.ndarray, obstacles: np.ndarray, reachable: Call
     return out
 
 
+def fit_circle(xy: np.ndarray) -> tuple[np.ndarray, float]:
+    """Least-squares circle through (N, 2) points (Kåsa fit) → centre (2,), radius."""
+    A = np.c_[2 * xy, np.ones(len(xy))]
+    b = (xy ** 2).sum(1)
+    sol = np.linalg.lstsq(A, b, rcond=None)[0]
+    c = sol[:2]
+    return c, float(np.sqrt(max(sol[2] + c @ c, 1e-8)))
+
+
+def sample_rim_grasps(region_pts: np.ndarray, obstacles: np.ndarray, reachable: Callable[[np.ndarray], bool],
+                      n_dirs: int = 16, wall_m: float = 0.006) -> list[GraspCandidate]:
+    """Pinch the wall of an open container too wide for the hand (mugs, wide cups, bowls).
+
+    The rim is a circle fitted to the region's top slab; each candidate puts one finger
+    inside and one outside the wall at angle θ, closing radially. Directions where
+    something sticks out past the rim (a mug's handle, a neighbour) are skipped.
+    """
+    top = float(np.percentile(region_pts[:, 2], 97))
+    slab = region_pts[region_pts[:, 2] > top - 0.008]
+    if len(slab) < 12:
+        return []
+    c, R = fit_circle(slab[:, :2])
+    if not 0.02 < R < 0.12:
+        return []
+    r_all = np.linalg.norm(region_pts[:, :2] - c, axis=1)
+    inside = region_pts[r_all < 0.5 * R]
+    if len(inside) >= 5 and top - float(np.percentile(inside[:, 2], 50)) < 0.02:
+        return []  # a solid top (no opening): not a rim
+    ang_all = np.arctan2(region_pts[:, 1] - c[1], region_pts[:, 0] - c[0])
+    sticking = ang_all[r_all > R + 0.012]  # angles where the region reaches past the rim (handle)
+    z = max(top - 0.02, 0.015)
+    out: list[GraspCandidate] = []
+    for k in range(n_dirs):
+        th = -np.pi + 2 * np.pi * k / n_dirs
+        d = np.array([np.cos(th), np.sin(th), 0.0])  # radial, outward
+        if len(sticking) and np.min(np.abs(np.angle(np.exp(1j * (sticking - th))))) < np.radians(40):
+            continue
+        centre = np.array([c[0] + d[0] * (R - wall_m / 2), c[1] + d[1] * (R - wall_m / 2), z])
+        if len(obstacles):
+            o = obstacles[:, :2] - centre[:2]
+            if np.any((np.linalg.norm(o, axis=1) < 0.05) & (obstacles[:, 2] > 0.005)):
+                continue
+        # closing axis (TCP y) radial; TCP z down; yaw within ±90° of home (fingers are symmetric)
+        yaw = float(np.arctan2(-d[0], d[1]))  # R_z(yaw) @ R_HOME maps TCP y (= −x_world at yaw 0) onto ±d
+        yaw = (yaw + np.pi / 2) % np.pi - np.pi / 2
+        T = grasp_pose(centre, yaw)
+        if not reachable(T) or not reachable(_lifted(T, 0.12)):
+            continue
+        toward = -centre[:2] / max(float(np.linalg.norm(centre[:2])), 1e-6)
+        score = 0.4 + 0.3 * (1.0 - abs(yaw) / np.pi) + 0.3 * float(d[:2] @ toward > 0)  # near side: seen wall
+        out.append(GraspCandidate(T, wall_m, score, yaw, open_m=0.04))
+    out.sort(key=lambda g: -g.score)
+    return out
+
+
 def _lifted(T: np.ndarray, dz: float) -> np.ndarray:
     T2 = T.copy()
     T2[2, 3] += dz
@@ -137,6 +195,28 @@ def sample_handle_grasps(handle_pts: np.ndarray, reachable: Callable[[np.ndarray
     _, _, Vt = np.linalg.svd(bar - centre, full_matrices=False)
     axis = Vt[0]  # bar direction
     out: list[GraspCandidate] = []
+
+    def motion_score(T: np.ndarray) -> float:
+        # alignment with the coming motion: handles are pulled toward / pushed away from the robot
+        score = 0.0
+        for d in (0.06, 0.12, -0.06, -0.12):
+            moved = T.copy()
+            moved[:3, 3] += u * d
+            score += 0.5 if reachable(moved) else 0.0
+        return score
+
+    if abs(axis[2]) < 0.5:  # a horizontal bar: from above, fingers straddling it front and back
+        y = np.cross(axis, [0.0, 0.0, 1.0])
+        y /= max(np.linalg.norm(y), 1e-6)
+        a = np.array([0.0, 0.0, -1.0])
+        T = np.eye(4)
+        T[:3, :3] = np.stack([np.cross(y, a), y, a], axis=1)
+        top = float(np.percentile(bar[:, 2], 90))
+        T[:3, 3] = [centre[0], centre[1], top - 0.006]  # fingertips reach just under the bar's top face
+        cand = GraspCandidate(T, 0.02, 1.2, 0.0, approach=a, open_m=HANDLE_OPEN_M)
+        if reachable(T) and reachable(cand.pregrasp(0.1)):
+            cand.score += motion_score(T)
+            out.append(cand)
     for pitch_deg in (0.0, 25.0, 45.0):  # horizontal, then tilted down: easier wrists for low handles
         p = np.radians(pitch_deg)
         a = -u * np.cos(p) + np.array([0.0, 0.0, -np.sin(p)])  # approach: away from the robot, into the handle
@@ -149,13 +229,10 @@ def sample_handle_grasps(handle_pts: np.ndarray, reachable: Callable[[np.ndarray
             T = np.eye(4)
             T[:3, :3] = np.stack([x, y, a], axis=1)
             T[:3, 3] = centre + a * standoff_m
-            cand = GraspCandidate(T, 0.02, 1.0 - pitch_deg / 100 - (0.05 if sign < 0 else 0.0), 0.0, approach=a)
+            cand = GraspCandidate(T, 0.02, 1.0 - pitch_deg / 100 - (0.05 if sign < 0 else 0.0), 0.0, approach=a,
+                                  open_m=HANDLE_OPEN_M)
             if reachable(T) and reachable(cand.pregrasp(0.1)):
-                # alignment with the coming motion: handles are pulled toward / pushed away from the robot
-                for d in (0.12, -0.12):
-                    moved = T.copy()
-                    moved[:3, 3] += u * d
-                    cand.score += 1.0 if reachable(moved) else 0.0
+                cand.score += motion_score(T)
                 out.append(cand)
     out.sort(key=lambda c: -c.score)
     return out

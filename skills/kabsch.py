@@ -31,12 +31,34 @@ def kabsch(P: np.ndarray, Q: np.ndarray, w: np.ndarray | None = None) -> np.ndar
     return T
 
 
+def significant_rotation(P: np.ndarray, Q: np.ndarray, T: np.ndarray, snr: float) -> bool:
+    """Is T's rotation supported by the data? Its displacement of the points (RMS) must exceed
+    `snr` × the rigid fit's residual — a small set (two finger pads) under noisy flow fits
+    spurious turns that nothing in the flow asks for."""
+    c = P.mean(0)
+    rot_disp = np.sqrt(np.mean(np.sum(((P - c) @ T[:3, :3].T - (P - c)) ** 2, axis=1)))
+    resid = np.sqrt(np.mean(np.sum((P @ T[:3, :3].T + T[:3, 3] - Q) ** 2, axis=1)))
+    return bool(rot_disp > snr * resid)
+
+
 def flow_to_transforms(flow: np.ndarray, rows: np.ndarray | None = None,
-                       weights: np.ndarray | None = None) -> np.ndarray:
-    """flow (Nq, T, 3) → (T, 4, 4): rigid motion of the selected rows from frame 0 to each frame t."""
+                       weights: np.ndarray | None = None, rotation_snr: float = 0.0) -> np.ndarray:
+    """flow (Nq, T, 3) → (T, 4, 4): rigid motion of the selected rows from frame 0 to each frame t.
+
+    With `rotation_snr` > 0, frames whose fitted rotation is not significant (see
+    `significant_rotation`) become pure translations of the rows' (weighted) centroid.
+    """
     f = flow if rows is None else flow[rows]
     w = None if weights is None else (weights if rows is None else weights[rows])
-    return np.stack([kabsch(f[:, 0], f[:, t], w) for t in range(f.shape[1])])
+    out = []
+    for t in range(f.shape[1]):
+        T = kabsch(f[:, 0], f[:, t], w)
+        if rotation_snr > 0 and t > 0 and not significant_rotation(f[:, 0], f[:, t], T, rotation_snr):
+            ww = np.full(len(f), 1.0 / len(f)) if w is None else w / w.sum()
+            T = np.eye(4)
+            T[:3, 3] = ww @ (f[:, t] - f[:, 0])
+        out.append(T)
+    return np.stack(out)
 
 
 def rigid_residual(flow: np.ndarray, T: np.ndarray) -> np.ndarray:

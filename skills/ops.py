@@ -13,8 +13,9 @@ import py_trees
 
 from grounding.base import GroundingError
 from runtime.spec import Step
-from skills.behaviours import (Check, ExecuteFlow, ExecuteGrasp, GraspLost, Ground, PlanGrasp, PredictFlow,
-                               Release, Survey, VerifyFlow)
+from skills.behaviours import Check, ExecuteFlow, Ground, PredictFlow, Release, Survey, VerifyFlow
+from skills.grasp_behaviours import ExecuteGrasp, GraspLost, PlanGrasp
+from skills.contact import PreContact
 from skills.context import SkillContext
 from skills.registry import FACTORIES, register_factory
 
@@ -36,10 +37,11 @@ def _instruction(step: Step, ctx: SkillContext) -> str:
 
 
 @register_factory("grasp")
-def grasp_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Behaviour:
+def grasp_tree(ctx: SkillContext, i: int, step: Step, purpose: Step | None = None) -> py_trees.behaviour.Behaviour:
+    """`purpose`: the later step that uses the grasped object (picks an op-specific grasp)."""
     return _seq(f"{i}: grasp {step.target}", [
         Ground(ctx, i, "target", step.target, step.region),
-        PlanGrasp(ctx, i, step.target),
+        PlanGrasp(ctx, i, step.target, purpose),
         ExecuteGrasp(ctx, i, step.target),
     ])
 
@@ -118,17 +120,17 @@ def place_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Beha
     ])
 
 
-def with_regrasp(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Behaviour:
+def with_regrasp(ctx: SkillContext, i: int, step: Step, purpose: Step | None = None) -> py_trees.behaviour.Behaviour:
     """Selector[op, Sequence[grasp lost?, regrasp, op again]]: one regrasp when the hand comes up empty."""
     from skills.registry import HANDLE_TYPES, SKILLS
 
     spec = SKILLS[step.op]
     held = step.tool if spec.holds == "tool" else step.target if spec.holds == "target" else None
-    first = FACTORIES[step.op](ctx, i, step)
+    first = grasp_tree(ctx, i, step, purpose) if step.op == "grasp" else FACTORIES[step.op](ctx, i, step)
     if held is None or step.op == "grasp":
         return first
     region = "handle" if spec.holds == "target" and spec.region and ctx.objects[held].type in HANDLE_TYPES else None
-    regrasp = grasp_tree(ctx, i, Step("grasp", held, None, region))
+    regrasp = grasp_tree(ctx, i, Step("grasp", held, None, region), step)
     retry = _seq("regrasp and retry", [GraspLost(ctx, i, held), regrasp, FACTORIES[step.op](ctx, i, step)])
     return py_trees.composites.Selector(name=f"{first.name} [regrasp once]", memory=True, children=[first, retry])
 
@@ -141,7 +143,8 @@ def build_tree(ctx: SkillContext, steps: list[Step]) -> py_trees.composites.Sequ
         if s.op not in FACTORIES:
             raise NotImplementedError(f"op `{s.op}` has no behaviour in this version "
                                       f"(available: {', '.join(FACTORIES)})")
-        children.append(with_regrasp(ctx, i, s))
+        purpose = next((t for t in steps[i + 1:] if s.target in (t.tool, t.target)), None) if s.op == "grasp" else None
+        children.append(with_regrasp(ctx, i, s, purpose))
     return _seq("plan", children)
 
 
@@ -195,28 +198,35 @@ def _post_condition(op: str, ctx: SkillContext, step: Step, state: dict) -> Call
             return moved_hand(-1.0, float(p.get("distance_m", 0.15)))
         if op == "push":
             dist = float(p.get("distance_m", 0.1))
+            from flow.keypoint import push_direction
+
+            u = push_direction(p.get("direction", "away_from_robot"), state["target0"])
             try:
                 c = _observe_region(ctx, step.target).centroid
-            except GroundingError as e:
-                return str(e)
-            from flow.keypoint import DIRECTIONS
-
-            name = p.get("direction", "away_from_robot")
-            u = DIRECTIONS.get(name)
-            if u is None:
-                u = _toward_robot(state["target0"]) * (1.0 if name == "toward_robot" else -1.0)
+            except GroundingError as e:  # the arm hides it: judge by how far the hand has pushed
+                if "T_pre" not in state:
+                    return str(e)
+                hand = float((ctx.robot.tcp()[:3, 3] - state["T_pre"][:3, 3]) @ u)
+                need = dist + 0.035  # the stand-off before contact, then the distance
+                return None if hand >= need else f"{e}; hand pushed {hand * 100:.1f} cm, need {need * 100:.1f} cm"
             d = float((c - state["target0"]) @ u)
             return None if d >= 0.7 * dist else f"{step.target} moved {d * 100:.1f} cm, need {70 * dist:.1f} cm"
         if op == "press":
             z = float(ctx.robot.tcp()[2, 3])
             need = state["target_top"] - 0.008
             return None if z <= need else f"pad at {z:.3f} m, need ≤ {need:.3f} m"
-        if op == "pour":
-            tilt = float(np.degrees(np.arccos(np.clip(-ctx.robot.tcp()[2, 2], -1, 1))))
+        if op == "pour":  # the held container's tilt: the hand's turn since the step's start (upright)
+            R = state["T_ee0"][:3, :3].T @ ctx.robot.tcp()[:3, :3]
+            tilt = float(np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))))
             need = float(p.get("angle_deg", 110.0)) - 20.0
             return None if tilt >= need else f"tilted {tilt:.0f}°, need ≥ {need:.0f}°"
-        if op == "cut":
+        if op == "cut":  # the held knife's lowest point (its model from the grasp), else the TCP
             z = float(ctx.robot.tcp()[2, 3])
+            model = py_trees.blackboard.Blackboard.storage.get("/held_model")
+            if model is not None and model[0] == step.tool:
+                from skills.behaviours import held_points
+
+                z = float(held_points(ctx.robot.tcp(), model[1])[:, 2].min())
             need = state["target_bottom"] + 0.012
             return None if z <= need else f"blade at {z:.3f} m, need ≤ {need:.3f} m"
         if op == "hang_on":
@@ -238,32 +248,77 @@ def _hung_check(ctx: SkillContext, step: Step) -> Callable[[], str | None]:
 
 
 class _Retreat(py_trees.behaviour.Behaviour):
-    """Move the TCP up (and back upright after a pour) without opening the gripper."""
+    """Move the TCP up without opening the gripper; after a pour, first hold the tilt for `dwell_s`
+    (the contents run out) and turn back to the start orientation (T_world_ee at the step's
+    start, `state["T_ee0"]`: the held container upright)."""
 
-    def __init__(self, ctx: SkillContext, dz: float, upright: bool) -> None:
+    def __init__(self, ctx: SkillContext, dz: float, upright: bool, state: dict | None = None,
+                 dwell_s: float = 0.0, i: int = -1) -> None:
         super().__init__("Retreat")
-        self.ctx, self.dz, self.upright = ctx, dz, upright
+        self.ctx, self.dz, self.upright, self.state, self.dwell_s = ctx, dz, upright, state or {}, dwell_s
+        self.i = i  # the step (its flow on the blackboard)
 
     def initialise(self) -> None:
+        self.t0, self.waypoints = self.ctx.robot.sim_time, None
+
+    def _plan(self) -> list[np.ndarray]:
+        """T_world_ee waypoints: after a pour, back through the flow's own frames to its last upright
+        one, then up by dz; otherwise up by dz, turning back in ≤ 40° steps."""
+        from scipy.spatial.transform import Rotation, Slerp
+
         from skills.grasp import R_HOME
+        from skills.kabsch import flow_to_transforms
 
         T = self.ctx.robot.tcp()
-        T[2, 3] += self.dz
-        if self.upright:
+        bb = py_trees.blackboard.Blackboard
+        try:
+            flow, rows, T0 = (bb.get(f"/step{self.i}/{k}") for k in ("flow", "flow_rows", "T_ee0"))
+        except KeyError:
+            flow = None
+        if self.upright and flow is not None:
+            Ts = flow_to_transforms(flow, rows)  # (T, 4, 4) world motion of the held container
+            turns = [Rotation.from_matrix(X[:3, :3]).magnitude() for X in Ts]
+            back = [Ts[t] @ T0 for t in range(len(Ts) - 2, -1, -1)]
+            k = next((j for j, t in enumerate(range(len(Ts) - 2, -1, -1)) if turns[t] < 0.05), None)
+            if k is not None:
+                up = back[k].copy()
+                up[2, 3] += self.dz
+                return back[:k + 1] + [up]
+
+        R1 = T[:3, :3]
+        if self.upright and "T_ee0" in self.state:
+            R1 = self.state["T_ee0"][:3, :3]
+        elif self.upright:
             yaw = np.arctan2(T[1, 0], T[0, 0])
             c, s = np.cos(yaw), np.sin(yaw)
-            T[:3, :3] = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]]) @ R_HOME
-        self.error = None
-        try:
-            self.ctx.robot.move_to(T, speed=0.5)
-        except Exception as e:  # noqa: BLE001
-            self.error = str(e)
+            R1 = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]]) @ R_HOME
+        turn = Rotation.from_matrix(T[:3, :3].T @ R1).magnitude()
+        n = max(1, int(np.ceil(np.degrees(turn) / 40.0)))
+        slerp = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([T[:3, :3], R1])))
+        out = []
+        for u in np.linspace(0.0, 1.0, n + 1)[1:]:
+            W = T.copy()
+            W[:3, :3] = slerp(u).as_matrix()
+            W[2, 3] += self.dz * u
+            out.append(W)
+        return out
 
     def update(self) -> py_trees.common.Status:
-        if self.error:
-            self.feedback_message = self.error
+        r = self.ctx.robot
+        if self.waypoints is None:
+            if r.sim_time - self.t0 < self.dwell_s:
+                return py_trees.common.Status.RUNNING
+            self.waypoints = self._plan()
+        elif not r.motion_done(tol_m=0.01):
+            return py_trees.common.Status.RUNNING
+        if not self.waypoints:
+            return py_trees.common.Status.SUCCESS
+        try:
+            r.move_to(self.waypoints.pop(0), speed=0.5)
+        except Exception as e:  # noqa: BLE001 - an unreachable retreat fails the step with the reason
+            self.feedback_message = f"retreat ({len(self.waypoints)} waypoints left): {e}"
             return py_trees.common.Status.FAILURE
-        return py_trees.common.Status.SUCCESS if self.ctx.robot.motion_done() else py_trees.common.Status.RUNNING
+        return py_trees.common.Status.RUNNING
 
 
 def _generic_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Behaviour:
@@ -278,12 +333,14 @@ def _generic_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.B
     grounds.append(g_target)
     predict = PredictFlow(ctx, i, step.op, step.params, _instruction(step, ctx))
     regrounds = [g for g in grounds if g is not g_target] if step.op in ("pour", "cut", "hang_on", "press") else grounds
-    children = [*grounds, _Record(ctx, i, step, state), predict, VerifyFlow(ctx, i, step.op, predict),
+    pre = [PreContact(ctx, i, step.op, step.params, state)] if step.op in ("push", "press") else []
+    children = [*grounds, _Record(ctx, i, step, state), *pre, predict, VerifyFlow(ctx, i, step.op, predict),
                 ExecuteFlow(ctx, i, step.op, predict, regrounds, _post_condition(step.op, ctx, step, state))]
     if spec.releases or step.op == "press":
         children.append(Release(ctx, i))
     elif step.op in ("pour", "cut"):
-        children.append(_Retreat(ctx, 0.08, upright=step.op == "pour"))
+        children.append(_Retreat(ctx, 0.08, upright=step.op == "pour", state=state,
+                                 dwell_s=1.5 if step.op == "pour" else 0.0, i=i))
     if step.op == "hang_on":
         children.append(Check(ctx, i, f"{step.tool} hangs on {step.target}", _hung_check(ctx, step)))
     return _seq(f"{i}: {step.op} {step.target}" + (f" with {step.tool}" if step.tool else ""), children)

@@ -1,7 +1,7 @@
 """Grasp sampling on synthetic clouds: top-down on a cylinder, front grasps on handle bars."""
 import numpy as np
 
-from skills.grasp import GraspConfig, sample_grasps, sample_handle_grasps
+from skills.grasp import GraspConfig, sample_grasps, sample_handle_grasps, sample_rim_grasps
 
 
 def _cylinder(c=(0.5, -0.1), r=0.03, h=0.09, n=600, seed=0):
@@ -35,14 +35,55 @@ def test_obstacle_in_the_finger_sweep_rejects_the_grasp():
     assert sample_grasps(pts, wall, lambda T: True) == []
 
 
-def test_handle_grasp_approaches_from_the_front_and_closes_across_the_bar():
+def test_handle_grasp_straddles_a_horizontal_bar_from_above_and_a_vertical_one_from_the_front():
     y = np.linspace(-0.06, 0.06, 80)
     bar = np.stack([np.full_like(y, 0.5), y, np.full_like(y, 0.15)], axis=1)  # horizontal, along y
     posts = np.array([[0.52, -0.05, 0.15], [0.52, 0.05, 0.15], [0.54, -0.05, 0.15], [0.54, 0.05, 0.15]])
     cands = sample_handle_grasps(np.concatenate([bar, posts]), lambda T: True)
     assert cands
     T = cands[0].T_world_ee
-    assert np.allclose(T[:3, 2], [1, 0, 0], atol=1e-6)  # approach +x: away from the robot, level
-    assert abs(T[2, 1]) > 0.99  # fingers close vertically across a horizontal bar
-    assert np.linalg.norm(T[:3, 3] - [0.5, 0.0, 0.15]) < 0.01
-    assert cands[0].pregrasp(0.1)[0, 3] == T[0, 3] - 0.1  # backed off toward the robot
+    assert np.allclose(T[:3, 2], [0, 0, -1], atol=1e-6)  # from above
+    assert abs(T[0, 1]) > 0.99  # fingers close front-back across the bar (along the pull)
+    assert np.linalg.norm(T[:2, 3] - [0.5, 0.0]) < 0.01
+    assert cands[0].open_m < 0.08  # the back finger must fit between the bar and the front
+    assert cands[0].pregrasp(0.1)[2, 3] == T[2, 3] + 0.1  # backed off upward
+    front = [c for c in cands if c.approach is not None and c.approach[0] > 0.99]
+    assert front and abs(front[0].T_world_ee[2, 1]) > 0.99  # the level front grasp is still offered
+    z = np.linspace(0.1, 0.25, 80)
+    upright = np.stack([np.full_like(z, 0.5), np.full_like(z, 0.1), z], axis=1)
+    c = sample_handle_grasps(upright, lambda T: True)[0]
+    radial = np.array([0.5, 0.1, 0.0]) / np.hypot(0.5, 0.1)
+    assert np.allclose(c.T_world_ee[:3, 2], radial, atol=1e-6)  # vertical bar: level, away from the robot
+    assert abs(c.T_world_ee[2, 1]) < 1e-6 and abs(c.T_world_ee[:3, 1] @ radial) < 1e-6  # closes horizontally across
+
+
+def test_only_reachable_motion_raises_the_score():
+    y = np.linspace(-0.06, 0.06, 80)
+    bar = np.stack([np.full_like(y, 0.5), y, np.full_like(y, 0.15)], axis=1)
+    stuck = sample_handle_grasps(bar, lambda T: T[0, 3] >= 0.499)  # nothing reachable nearer the robot
+    free = sample_handle_grasps(bar, lambda T: True)
+    assert stuck and free and stuck[0].score < free[0].score
+
+
+def test_rim_grasp_pinches_the_wall_of_a_wide_mug_away_from_its_handle():
+    th = np.linspace(-np.pi, np.pi, 200, endpoint=False)
+    rim = np.stack([0.5 + 0.04 * np.cos(th), 0.04 * np.sin(th), np.full_like(th, 0.09)], axis=1)
+    wall = np.concatenate([rim - [0, 0, dz] for dz in np.linspace(0, 0.08, 9)])
+    floor = np.stack([0.5 + 0.02 * np.cos(th), 0.02 * np.sin(th), np.full_like(th, 0.005)], axis=1)
+    handle = np.stack([np.full(20, 0.5), np.linspace(0.045, 0.075, 20), np.full(20, 0.05)], axis=1)  # +y side
+    pts = np.concatenate([wall, floor, handle])
+    assert sample_grasps(pts, np.zeros((0, 3)), lambda T: True) == []  # 8 cm: too wide to span
+    cands = sample_rim_grasps(pts, np.zeros((0, 3)), lambda T: True)
+    assert cands
+    for c in cands:
+        p = c.T_world_ee[:3, 3]
+        r = np.hypot(p[0] - 0.5, p[1])
+        assert abs(r - 0.037) < 0.004  # on the wall
+        ang = np.arctan2(p[1], p[0] - 0.5)
+        assert abs(np.angle(np.exp(1j * (ang - np.pi / 2)))) >= np.radians(39)  # not at the handle (+y)
+        radial = np.array([p[0] - 0.5, p[1], 0]) / r
+        assert abs(c.T_world_ee[:3, 1] @ radial) > 0.99  # closes across the wall
+    lid = np.concatenate([np.stack([0.5 + r * np.cos(th), r * np.sin(th), np.full_like(th, 0.09)], 1)
+                          for r in np.linspace(0.0, 0.04, 6)])
+    solid = np.concatenate([wall, lid])
+    assert sample_rim_grasps(solid, np.zeros((0, 3)), lambda T: True) == []  # a closed top has no rim

@@ -66,3 +66,23 @@ def test_rejects_bad_shapes():
         kabsch(np.zeros((3, 3)), np.zeros((4, 3)))
     with pytest.raises(ValueError, match="weights"):
         kabsch(np.zeros((3, 3)), np.zeros((3, 3)), np.zeros(3))
+
+
+def test_spurious_rotation_on_a_small_noisy_set_becomes_a_translation():
+    from skills.kabsch import significant_rotation
+
+    rng = np.random.default_rng(0)
+    pads = rng.uniform(-0.01, 0.01, (64, 3))  # two finger pads: ~2 cm across
+    noisy = np.stack([pads, pads + [0.03, 0.0, 0.0] + rng.normal(0, 0.004, pads.shape)], axis=1)
+    T_free = flow_to_transforms(noisy)
+    assert np.degrees(np.arccos((np.trace(T_free[1, :3, :3]) - 1) / 2)) > 2.0  # plain Kabsch turns
+    T = flow_to_transforms(noisy, rotation_snr=2.0)
+    np.testing.assert_allclose(T[1, :3, :3], np.eye(3))
+    np.testing.assert_allclose(T[1, :3, 3], (noisy[:, 1] - noisy[:, 0]).mean(0), atol=1e-9)
+    # a real turn of a large rigid set (a door handle swinging) is kept
+    big = rng.uniform(-0.06, 0.06, (64, 3))
+    R = Rotation.from_euler("z", 20, degrees=True).as_matrix()
+    turned = np.stack([big, big @ R.T + rng.normal(0, 0.003, big.shape)], axis=1)
+    T2 = flow_to_transforms(turned, rotation_snr=2.0)
+    assert significant_rotation(big, turned[:, 1], T2[1], 2.0)
+    assert abs(np.degrees(np.arccos((np.trace(T2[1, :3, :3]) - 1) / 2)) - 20) < 1.5

@@ -6,7 +6,8 @@ from py_trees.common import Status
 
 from runtime.scenario import ScenarioError, load_scenario, load_scenario_text
 from runtime.spec import ObjectSpec, Step
-from skills.behaviours import GraspLost, VerifyFlow, flow_sanity
+from skills.behaviours import VerifyFlow, flow_sanity
+from skills.grasp_behaviours import GraspLost
 from skills.context import SkillContext
 from skills.ops import build_tree
 

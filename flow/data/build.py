@@ -28,7 +28,7 @@ from typing import Any, Sequence
 import cv2
 import numpy as np
 
-from flow.base import CLIP_S, HORIZON
+from flow.base import CLIP_S, HORIZON, SCENE_RADIUS_M
 from flow.data.annotate import ANNOTATORS, HAND, clip_task
 from flow.data.format import Episode, EpisodeError, list_episodes
 from flow.data.lift import apply_models, estimate_poses, gripper_proxy, lift, multi_rigid, sor
@@ -52,7 +52,7 @@ class BuildConfig:
     k_neighbours: int = 10
     sor_neighbours: int = 16
     sor_std: float = 2.0
-    region_m: float = 0.35  # scene kept within this radius of the interaction centre
+    region_m: float = SCENE_RADIUS_M  # scene kept within this radius of the interaction centre
     min_motion_m: float = 0.01  # clips where no query moves this far are dropped (0: keep all)
     scene_stride: int = 2
     lk_win: int = 15

@@ -16,9 +16,19 @@ CONFIG_KEYS = ("policy", "grounder", "flow", "embodiment")
 
 
 def collect(paths: Sequence[str]) -> list[Path]:
+    """Scenario files from files, folders (their *.yaml) and suite lists (*.txt: one path per
+    line relative to the list, `#` comments)."""
     out: list[Path] = []
     for p in map(Path, paths):
-        out += sorted(p.glob("*.yaml")) if p.is_dir() else [p]
+        if p.is_dir():
+            out += sorted(p.glob("*.yaml"))
+        elif p.suffix == ".txt" and p.is_file():
+            for line in p.read_text().splitlines():
+                line = line.split("#", 1)[0].strip()
+                if line:
+                    out += collect([str((p.parent / line).resolve())])
+        else:
+            out.append(p)
     return out
 
 

@@ -43,14 +43,18 @@ def precontact_pose(op: str, target: np.ndarray, params: dict, home_yaw: float =
 
 
 class PreContact(py_trees.behaviour.Behaviour):
-    """Move the closed hand to the op's pre-contact pose (from the grounded target region)."""
+    """Move the closed hand to the op's pre-contact pose (from the grounded target region).
+
+    hover (6 cm above the pose) → re-observe the target (it may have been moved since it was
+    grounded: re-plan the pose and update `/step<i>/target_region`) → descend onto the pose.
+    """
 
     def __init__(self, ctx: SkillContext, step: int, op: str, params: dict, state: dict | None = None) -> None:
         super().__init__("Pre-contact pose")
         self.ctx, self.step, self.op, self.params = ctx, step, op, params
         self.state = state if state is not None else {}  # gets T_pre: the TCP at the pre-contact pose
         self.bb = self.attach_blackboard_client(name=f"PreContact@{step}")
-        self.bb.register_key(key=f"/step{step}/target_region", access=py_trees.common.Access.READ)
+        self.bb.register_key(key=f"/step{step}/target_region", access=py_trees.common.Access.WRITE)
 
     def initialise(self) -> None:
         self.error: str | None = None
@@ -66,18 +70,46 @@ class PreContact(py_trees.behaviour.Behaviour):
         except Exception as e:  # noqa: BLE001 - unreachable: fail the step with the reason
             self.error = str(e)
 
+    def _reobserve(self) -> None:
+        """Fresh look from the hover pose; a moved target re-plans the pose (one recovery)."""
+        from grounding.base import GroundingError
+
+        key = f"/step{self.step}/target_region"
+        old: Region = self.bb.get(key)
+        try:
+            region = self.ctx.grounder.ground(self.ctx.robot.observe(), old.object_id, self.ctx.text(old.object_id))
+        except GroundingError:
+            return  # hidden by the arm or the fault: keep the first look
+        moved = float(np.linalg.norm(region.centroid[:2] - old.centroid[:2]))
+        if moved > 0.01:
+            self.ctx.recover(self.step, f"`{old.object_id}` moved {moved * 100:.1f} cm since it was grounded; "
+                                        "re-planned the pre-contact pose")
+            self.bb.set(key, region, overwrite=True)
+            self.ctx.memory[(old.object_id, None)] = (region, self.ctx.robot.sim_time)
+            self.T = precontact_pose(self.op, region.points, self.params)
+            hover = self.T.copy()
+            hover[2, 3] += HOVER_M
+            self.ctx.robot.move_to(hover, speed=0.8)
+            self.phase = "hover2"
+            return
+        self.phase = "descend"
+        self.ctx.robot.move_to(self.T, speed=0.4)  # straight down onto the pre-contact pose
+
     def update(self) -> Status:
-        if self.error is None and self.phase == "hover" and self.ctx.robot.motion_done():
-            try:
-                self.ctx.robot.move_to(self.T, speed=0.4)  # straight down onto the pre-contact pose
-                self.phase = "descend"
-            except Exception as e:  # noqa: BLE001
-                self.error = str(e)
+        try:
+            if self.error is None and self.ctx.robot.motion_done():
+                if self.phase == "hover":
+                    self._reobserve()
+                elif self.phase == "hover2":
+                    self.phase = "descend"
+                    self.ctx.robot.move_to(self.T, speed=0.4)
+        except Exception as e:  # noqa: BLE001 - unreachable re-planned pose
+            self.error = str(e)
         if self.error is not None:
             self.feedback_message = f"pre-contact pose: {self.error}"
             self.ctx.event(self.step, self.feedback_message, "WARN")
             return Status.FAILURE
-        if self.phase == "hover" or not self.ctx.robot.motion_done():
+        if self.phase != "descend" or not self.ctx.robot.motion_done():
             return Status.RUNNING
         self.state["T_pre"] = self.ctx.robot.tcp()
         return Status.SUCCESS

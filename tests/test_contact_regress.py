@@ -63,3 +63,17 @@ def test_variants_and_side_by_side_table():
     row = next(x for x in lines if x.startswith("s "))
     assert "3/4 [1/1]" in row and row.rstrip().endswith("2/4")
     assert "failures (flow=keypoint):" in table and "2× s: stuck" in table
+
+
+def test_suite_lists_resolve_relative_to_the_list(tmp_path):
+    from runtime.regress import collect
+    from tests.conftest import ROOT
+
+    names = [p.name for p in collect([str(ROOT / "scenarios/suites/ten_ops.txt")])]
+    assert len(names) == 10 and all((ROOT / "scenarios" / n).is_file() for n in names)
+    ops = {n.split("_")[0] for n in names}
+    assert ops == {"open", "close", "pickup", "place", "push", "pull", "pour", "press", "hang", "cut"}
+    faults = collect([str(ROOT / "scenarios/suites/faults.txt")])
+    assert len(faults) >= 5 and all(p.is_file() for p in faults)
+    (tmp_path / "s.txt").write_text("# a comment\nmissing.yaml  # trailing comment\n\n")
+    assert collect([str(tmp_path / "s.txt")]) == [(tmp_path / "missing.yaml").resolve()]

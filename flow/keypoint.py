@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from flow.articulation import ARC_STEP_RAD, arc_frames, door_state, door_turn, is_hinged
 from flow.base import HORIZON, FlowPredictor, FlowQuery, register_flow
 
 
@@ -183,6 +184,19 @@ class KeypointFlow(FlowPredictor):
             goal_z, hollow = support_height(tgt)  # on top of a plate, onto the floor of a bowl
             kps = [zero, [0, 0, carry], d + [0, 0, carry], d + [0, 0, goal_z + (0.015 if hollow else 0.012) - bottom]]
             return _polyline(T, kps), still, rot
+        if q.op in ("open", "close") and is_hinged(q.text):
+            # a door: the held handle (the pads' centroid ct) turns about the hinge seen in the
+            # object's points; the hand turns with it (rot[t] = R_t about the hinge line)
+            state = (q.context["hinge"], float(q.context["door_angle"])) if "hinge" in q.context \
+                else door_state(np.asarray(q.context.get("target_points", tgt)), ct)
+            if state is not None:
+                hinge, angle = state
+                default = 0.8 if q.op == "open" else 0.05
+                turn = door_turn(q.op, float(p.get("fraction", default)), angle)
+                n = max(T, int(np.ceil(turn / ARC_STEP_RAD)) + 1)  # more frames than the horizon on an arc
+                pos, rot = arc_frames(ct, hinge, turn, n, opening=q.op == "open")
+                path = pos - ct
+                return path, path, rot
         if q.op in ("open", "pull", "close"):
             u = _toward_robot(cg) * (-1.0 if q.op == "close" else 1.0)
             dist = float(p.get("distance_m", 0.15))
@@ -222,6 +236,23 @@ class KeypointFlow(FlowPredictor):
                 rot[t] = Rz
                 path[t] = np.array([cf[0], cf[1], z]) + Rz @ (ct - pivot) - ct  # pivot → goal, turned by Rz
             return path, still, rot
+        if q.op == "hang_on" and "tool_points" in q.context and "target_points" in q.context:
+            # the held mug's ring threaded over the hook's peg, from the whole grounded sets
+            from skills.hang_geometry import hang_keypoints, mug_handle, peg_geometry
+
+            try:
+                H = mug_handle(np.asarray(q.context["tool_points"]))
+                P = peg_geometry(np.asarray(q.context["target_points"]))
+            except (ValueError, IndexError):  # no ring or no peg in the points: the plain keypoints below
+                H = None
+            if H is not None:
+                goals = hang_keypoints(H, P)  # (hole goal, yaw) per frame after the first
+                path = np.zeros((T, 3))
+                for t in range(1, T):
+                    g, yaw = goals[min(len(goals) - 1, t - 1 + max(0, len(goals) - (T - 1)))]
+                    rot[t] = Rotation.from_rotvec([0.0, 0.0, yaw]).as_matrix()
+                    path[t] = g + rot[t] @ (ct - H.hole) - ct  # points p → goal + R (p − hole)
+                return path, still, rot
         if q.op == "hang_on":
             peg = tgt[np.argmax(tgt @ np.r_[_toward_robot(cg)[:2], 0.0] + 0.5 * tgt[:, 2])]  # peg tip
             u = _toward_robot(cg)
@@ -247,6 +278,9 @@ class KeypointFlow(FlowPredictor):
         tool_path, tgt_path, rot = self.plan(query)  # (T, 3), (T, 3), (T, 3, 3)
         ct = query.tool.mean(0)
         rel = query.tool - ct  # rotate the tool set about its own centroid
-        tool = np.stack([ct + tool_path[t] + rel @ rot[t].T for t in range(self.horizon)], axis=1)
+        n = len(tool_path)  # the horizon's frames (door arcs: one per ARC_STEP_RAD)
+        tool = np.stack([ct + tool_path[t] + rel @ rot[t].T for t in range(n)], axis=1)
         target = query.target[:, None, :] + tgt_path[None]
+        if query.op in ("open", "close"):  # the held door turns rigidly with the hand (about ct)
+            target = np.stack([ct + tool_path[t] + (query.target - ct) @ rot[t].T for t in range(n)], axis=1)
         return np.concatenate([tool, target], axis=0).astype(np.float32)  # (Nq, T, 3)

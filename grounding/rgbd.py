@@ -165,18 +165,20 @@ class RGBDGrounder(Grounder):
                     # bars stand up to ~7 cm off the front on posts the camera may not resolve
                     if np.isfinite(d).any() and (d.min() < 0.03 or -0.01 < ahead < 0.08):
                         best_sel = best_sel | other
-            handle = self._handle(pts, best_sel)
-            if handle is not None:
-                best_sel, recovered = handle, False
+            found = self._handle(pts, best_sel)
+            if found is not None:
+                (best_sel, facing), recovered = found, False
         mask = np.zeros(H * W, bool)
         mask[pix[best_sel]] = True
         return Region(object_id, None if recovered else part, pts[best_sel], rgb[best_sel], mask.reshape(H, W),
                       score=float(best_score), recovered=recovered,
-                      info={"prompt_color": color, "prompt_type": type_, "cluster": int(best)})
+                      info={"prompt_color": color, "prompt_type": type_, "cluster": int(best),
+                            **({"facing": facing} if part is not None and not recovered else {})})
 
     def _handle(self, pts: np.ndarray, sel: np.ndarray, bin_m: float = 0.005,
-                max_depth_m: float = 0.12) -> np.ndarray | None:
-        """A handle is the sparse structure standing off the object's front (the side facing the robot).
+                max_depth_m: float = 0.12) -> tuple[np.ndarray, np.ndarray] | None:
+        """A handle is the sparse structure standing off the object's front (the side facing the robot,
+        or up to 80° from it: a door swung open). → (handle mask, front normal u (3,)) or None.
 
         Walk from the point sticking out furthest toward the robot back into the object in
         `bin_m` slabs; the object's bulk begins at the first slab holding ≥ 3× the mean count
@@ -187,7 +189,7 @@ class RGBDGrounder(Grounder):
         nb = int(max_depth_m / bin_m)
         base = np.arctan2(-c[1], -c[0])  # horizontal direction toward the robot base
         best = None
-        for da in np.radians(np.arange(-35.0, 35.1, 2.5)):  # the front face's normal: where it is sharpest
+        for da in np.radians(np.arange(-80.0, 80.1, 2.5)):  # the front face's normal: where it is sharpest
             u_ = np.array([np.cos(base + da), np.sin(base + da), 0.0])
             s_ = (obj - c) @ u_  # (N,) how far toward the robot
             top_ = float(s_.max())
@@ -208,7 +210,7 @@ class RGBDGrounder(Grounder):
             return None
         handle = np.zeros_like(sel)
         handle[np.flatnonzero(sel)[out]] = True
-        return handle
+        return handle, u  # the mask and the front's outward normal (3,), the way the handle faces
 
     def _merge(self, pts: np.ndarray, labels: np.ndarray, cls: np.ndarray, want: int, best: int,
                sel: np.ndarray, gap_m: float = 0.02) -> np.ndarray:

@@ -52,10 +52,11 @@ class RobotInterface:
         return (local @ T[:3, :3].T + T[:3, 3]).astype(np.float32)
 
     # --- acting --------------------------------------------------------------
-    def move_to(self, T_world_ee: np.ndarray, speed: float = 1.0) -> None:
-        """Start a smooth move; raises Unreachable (with the reason) before moving."""
+    def move_to(self, T_world_ee: np.ndarray, speed: float = 1.0, check: bool = True) -> None:
+        """Start a smooth move; raises Unreachable (with the reason) before moving unless `check`
+        is off (a via point on a held door's arc: the controller tracks it as well as it can)."""
         self._w.controller.set_speed(speed)
-        self._w.controller.set_target(T_world_ee)
+        self._w.controller.set_target(T_world_ee, check=check)
 
     def reachable(self, T_world_ee: np.ndarray) -> bool:
         try:

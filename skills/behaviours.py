@@ -147,7 +147,18 @@ class PredictFlow(StepBehaviour):
         scene = self.get("obs").scene_cloud(ctx.n_scene_points, seed=ctx.seed + self.step,
                                             centre=np.concatenate([tq, gq]).mean(0), radius_m=SCENE_RADIUS_M,
                                             exclude_self=True, extra=pads)
-        q = FlowQuery(scene=scene, tool=tq, target=gq, text=self.text, op=self.op, params=self.params)
+        context = {"target_points": target.points}  # the whole grounded region (door geometry)
+        door = self._door(target.points, tool_pts.mean(axis=0))
+        if door is not None:  # the hinge as first seen, the angle since followed by the hand's turn
+            from flow.articulation import door_angle_now
+
+            context.update(hinge=door["hinge"], door_angle=door_angle_now(door, ctx.robot.tcp()[:3, :3]))
+        q = FlowQuery(scene=scene, tool=tq, target=gq, text=self.text, op=self.op, params=self.params,
+                      context=context)
+        if self.op == "hang_on":  # the keypoint baseline reads the handle ring and the peg off the whole sets
+            from skills.hang_geometry import hook_points
+
+            q.context.update(tool_points=tool_pts, target_points=hook_points(ctx.memory, target.object_id, target.points))
         flow = ctx.flow.predict(q, seed=ctx.seed + 7 * self.step + seed_offset)
         rows = _moving_rows(self.op, nt, ng)
         self.put("flow", flow)
@@ -156,6 +167,26 @@ class PredictFlow(StepBehaviour):
         if ctx.tracer is not None:
             ctx.tracer.log_flow(f"/world/flow/step{self.step}", flow)
         return Status.SUCCESS
+
+    def _door(self, pts: np.ndarray, handle: np.ndarray) -> dict | None:
+        """Open/close of a hinged door: its hinge and opening angle estimated once, at the step's
+        first prediction (the door in full view) → `/step<i>/door`; later predictions reuse it."""
+        from flow.articulation import door_state, is_hinged, opening_sign
+
+        if self.op not in ("open", "close") or not is_hinged(self.text.split("target =")[-1]):
+            return None
+        door = py_trees.blackboard.Blackboard.storage.get(self.key("door"))
+        if door is None or door.get("t") != self.t_start:
+            seen = door_state(pts, handle)
+            if seen is None:
+                return None
+            door = {"hinge": seen[0], "angle0": seen[1], "sign": opening_sign(handle, seen[0]),
+                    "R0": self.ctx.robot.tcp()[:3, :3].copy(), "t": self.t_start}
+            py_trees.blackboard.Blackboard.set(self.key("door"), door)
+        return door
+
+    def initialise(self) -> None:
+        self.t_start = self.ctx.robot.sim_time  # this run of the step (a retry re-estimates the door)
 
     def update(self) -> Status:
         try:
@@ -219,6 +250,7 @@ class ExecuteFlow(StepBehaviour):
         self.max_replans, self.waypoint_timeout_s = max_replans, waypoint_timeout_s
         self.t_waypoint = 0.0
         self.holding = SKILLS[op].holds is not None
+        self.predictor_horizon = int(getattr(ctx.flow, "horizon", 4)) - 1  # waypoints per prediction
 
     def _load(self) -> None:
         flow, rows, T0 = self.get("flow"), self.get("flow_rows"), self.get("T_ee0")
@@ -239,7 +271,10 @@ class ExecuteFlow(StepBehaviour):
     def _next(self) -> None:
         self.i += 1
         self.t_waypoint = self.ctx.robot.sim_time
-        self.ctx.robot.move_to(self.waypoints[self.i], speed=0.6)
+        # on a door arc (keypoint frames past the horizon) only each prediction's first via point is checked,
+        # the rest are tracked as well as the arm can, the grasp taking up small errors
+        arc = self.op in ("open", "close") and len(self.waypoints) > self.predictor_horizon
+        self.ctx.robot.move_to(self.waypoints[self.i], speed=0.6, check=not (arc and self.i > 0))
 
     def update(self) -> Status:
         r = self.ctx.robot

@@ -181,14 +181,17 @@ def pregrasp(T: np.ndarray, dz: float = 0.12) -> np.ndarray:
 
 
 def sample_handle_grasps(handle_pts: np.ndarray, reachable: Callable[[np.ndarray], bool],
-                         standoff_m: float = 0.0) -> list[GraspCandidate]:
-    """Front grasps on a handle bar (N, 3): approach horizontally away from the robot, fingers
-    closing across the bar (vertical for a horizontal bar, horizontal for an upright one)."""
+                         standoff_m: float = 0.0, facing: np.ndarray | None = None,
+                         along: Callable[[np.ndarray], float] | None = None) -> list[GraspCandidate]:
+    """Front grasps on a handle bar (N, 3): approach horizontally into the door (against `facing`,
+    the way the door's front faces as grounded — a door swung open faces sideways — else away
+    from the robot), fingers closing across the bar (vertical for a horizontal bar, horizontal
+    for an upright one)."""
     if len(handle_pts) < 5:
         return []
     c = handle_pts.mean(axis=0)
-    u = np.array([-c[0], -c[1], 0.0])
-    u /= max(np.linalg.norm(u), 1e-6)  # toward the robot
+    u = np.array([-c[0], -c[1], 0.0]) if facing is None else np.array([facing[0], facing[1], 0.0])
+    u /= max(np.linalg.norm(u), 1e-6)  # out of the door front (toward the robot when closed)
     s = (handle_pts - c) @ u
     bar = handle_pts[s >= np.percentile(s, 50) - 1e-4]  # the bar (nearest the robot), not its posts
     centre = bar.mean(axis=0)
@@ -197,7 +200,10 @@ def sample_handle_grasps(handle_pts: np.ndarray, reachable: Callable[[np.ndarray
     out: list[GraspCandidate] = []
 
     def motion_score(T: np.ndarray) -> float:
-        # alignment with the coming motion: handles are pulled toward / pushed away from the robot
+        # alignment with the coming motion: `along` (e.g. the hinge arc) scores it in [0, 2];
+        # else handles are pulled toward / pushed away from the robot
+        if along is not None:
+            return along(T)
         score = 0.0
         for d in (0.06, 0.12, -0.06, -0.12):
             moved = T.copy()
@@ -217,7 +223,7 @@ def sample_handle_grasps(handle_pts: np.ndarray, reachable: Callable[[np.ndarray
         if reachable(T) and reachable(cand.pregrasp(0.1)):
             cand.score += motion_score(T)
             out.append(cand)
-    for pitch_deg in (0.0, 25.0, 45.0):  # horizontal, then tilted down: easier wrists for low handles
+    for pitch_deg in (0.0, 25.0, 45.0, 60.0, 70.0):  # horizontal, then tilted down: easier wrists for low handles
         p = np.radians(pitch_deg)
         a = -u * np.cos(p) + np.array([0.0, 0.0, -np.sin(p)])  # approach: away from the robot, into the handle
         y0 = np.cross(a, axis)

@@ -47,7 +47,8 @@ class PlanGrasp(StepBehaviour):
         if cands is not None:
             pass
         elif region.part is not None and "handle" in region.part:  # a grounded handle: grasp it from the front
-            cands = sample_handle_grasps(region.points, self.ctx.robot.reachable)
+            cands = sample_handle_grasps(region.points, self.ctx.robot.reachable,
+                                         facing=region.info.get("facing"), along=self._arc_score(region))
         else:
             obstacles = _obstacles(self.ctx, self.get("obs"), self.object_id)
             cands = sample_grasps(region.points, obstacles, self.ctx.robot.reachable, GraspConfig())
@@ -60,6 +61,34 @@ class PlanGrasp(StepBehaviour):
             self.ctx.tracer.log_grasp(f"/world/grasps/step{self.step}", cands[0].T_world_ee, cands[0].width_m)
         self.feedback_message = f"{len(cands)} candidates, best width {cands[0].width_m * 100:.1f} cm"
         return Status.SUCCESS
+
+
+    def _arc_score(self, handle: Region):
+        """For a hinged door about to be opened / closed: T_world_ee → 2 × the share of the door's
+        coming turn (about the hinge seen in the object's points) the arm can follow; else None."""
+        from flow.articulation import ARC_STEP_RAD, DOOR_RANGE_RAD, door_state, is_hinged, turned_pose
+
+        op = getattr(self.purpose, "op", None)
+        if op not in ("open", "close") or not is_hinged(self.ctx.text(self.object_id)):
+            return None
+        try:
+            pts = self.ctx.grounder.ground(self.get("obs"), self.object_id, self.ctx.text(self.object_id)).points
+        except GroundingError:
+            return None
+        seen = door_state(pts, handle.points.mean(axis=0))
+        if seen is None:
+            return None
+        hinge, angle = seen
+        frac = float(self.purpose.params.get("fraction", 0.8 if op == "open" else 0.05))
+        turn = max(((frac + 0.02) * DOOR_RANGE_RAD - angle) if op == "open" else angle, np.radians(10.0))
+        n = int(np.ceil(turn / ARC_STEP_RAD))  # the IK follows the arc in the flow's small steps
+        ks = (n // 4, n // 2, 3 * n // 4, n)
+
+        def score(T: np.ndarray) -> float:
+            poses = [turned_pose(T, hinge, turn * k / n, op == "open") for k in range(1, n + 1)]
+            ok = next((k for k in reversed(ks) if k and self.ctx.robot.reachable_chain([T] + poses[:k])), 0)
+            return 2.0 * ok / n
+        return score
 
 
 class ExecuteGrasp(StepBehaviour):

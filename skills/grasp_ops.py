@@ -154,6 +154,71 @@ def knife_grasps(knife: np.ndarray, reachable: Reach) -> list[GraspCandidate]:
     return out
 
 
+def hang_motion(T: np.ndarray, H, P) -> list[np.ndarray]:
+    """T_world_ee of a hand holding the mug (handle ring `H`, at T) along both legs of the hang on peg `P`."""
+    from dataclasses import replace
+
+    from skills.hang_geometry import hang_keypoints
+
+    out = []
+    for _ in range(2):  # approach leg, then the threading leg from where the approach ends
+        legs = hang_keypoints(H, P)
+        for g, yaw in legs:
+            out.append(rotated_about(T, np.array([0.0, 0.0, 1.0]), yaw, H.hole))
+            out[-1][:3, 3] += g - H.hole
+        g, yaw = legs[-1]
+        R = Rotation.from_rotvec([0.0, 0.0, yaw]).as_matrix()
+        T, H = out[-1], replace(H, hole=g, direction=R @ H.direction)
+    return out
+
+
+def hang_grasps(mug: np.ndarray, obs, hook: np.ndarray, reachable_chain: Callable[[list[np.ndarray]], bool],
+                T_now: np.ndarray | None = None) -> list[GraspCandidate]:
+    """Rim grasps on a mug (N, 3) for hanging it by its handle on the `hook` (M, 3), best first.
+
+    Top-down, closing across the wall at the rim opposite the handle (±20°, ±40°), so the turn
+    that lays the ring's hole along the peg is a wrist yaw; each candidate carries the mug's
+    points with its handle (camera points outside the rim: the grounded region often leaves
+    the thin handle out) and must reach the grasp and the hang's poses in turn.
+    """
+    from skills.grasp import grasp_pose
+    from skills.hang_geometry import handle_shell, mug_handle, peg_geometry
+
+    try:
+        P = peg_geometry(hook)
+    except (ValueError, IndexError):
+        return []
+    valid = np.isfinite(obs.depth) & (obs.depth > 0)
+    if obs.self_mask is not None:
+        valid &= ~obs.self_mask
+    shell = handle_shell(mug, obs.points(valid)[0])
+    if len(shell) == 0:  # no handle seen: nothing to hang by (the generic grasps take over)
+        return []
+    model = np.concatenate([mug, shell]).astype(np.float32)
+    H = mug_handle(model, obs.T_world_cam[:3, 3])
+    z = max(H.top - 0.02, 0.015)
+    out = []
+    for k, off in enumerate((0.0, 20.0, -20.0, 40.0, -40.0)):
+        d = Rotation.from_euler("z", 180.0 + off, degrees=True).apply(H.direction)  # radial, outward
+        pos = np.array([H.centre[0] + d[0] * (H.r_rim - 0.003), H.centre[1] + d[1] * (H.r_rim - 0.003), z])
+        yaw = float(np.arctan2(-d[0], d[1]))  # TCP y (closing) radial, as in sample_rim_grasps
+        yaw = (yaw + np.pi / 2) % np.pi - np.pi / 2
+        T = grasp_pose(pos, yaw)
+        g = GraspCandidate(T, 0.006, 0.0, yaw, object_points=model, open_m=0.04)
+        lift = T.copy()
+        lift[2, 3] += 0.05
+        lead = [] if T_now is None else interpolate(T_now, g.pregrasp(), 5)[:-1]
+        chain = lead + [g.pregrasp(), T, lift] + hang_motion(T, H, P)
+        n = next((m for m in range(2, len(chain) + 1) if not reachable_chain(chain[:m])), len(chain) + 1)
+        n -= len(lead)
+        if n < 3:  # the grasp itself is out of reach
+            continue
+        g.score = n - 0.1 * k
+        out.append(g)
+    out.sort(key=lambda g: -g.score)
+    return out
+
+
 def purpose_grasps(ctx, obs, object_id: str, pts: np.ndarray, purpose) -> list[GraspCandidate] | None:
     """Grasps of `object_id` (grounded points `pts`) for the later Step `purpose`; None: no op-specific choice."""
     if purpose is None or purpose.tool != object_id:
@@ -163,10 +228,16 @@ def purpose_grasps(ctx, obs, object_id: str, pts: np.ndarray, purpose) -> list[G
     from grounding.base import GroundingError
 
     try:
-        other = ctx.grounder.ground(obs, purpose.target, ctx.text(purpose.target)).points
+        other_region = ctx.grounder.ground(obs, purpose.target, ctx.text(purpose.target))
     except GroundingError:
         return None
+    other = other_region.points
     if purpose.op == "pour":
         return pour_grasps(pts, other, ctx.robot.reachable_chain, float(purpose.params.get("angle_deg", 110.0)),
                            ctx.robot.tcp())
+    if purpose.op == "hang_on":
+        from skills.hang_geometry import VIEW_KEY
+
+        ctx.memory[(purpose.target, VIEW_KEY)] = (other_region, ctx.robot.sim_time)
+        return hang_grasps(pts, obs, other, ctx.robot.reachable_chain, ctx.robot.tcp()) or None
     return None

@@ -171,6 +171,10 @@ class _Record(py_trees.behaviour.Behaviour):
         self.state.update(T_ee0=self.ctx.robot.tcp(), target0=tgt.centroid.copy(),
                           target_top=float(np.percentile(tgt.points[:, 2], 95)),
                           target_bottom=float(np.percentile(tgt.points[:, 2], 3)))
+        if self.step.op == "hang_on":  # the hook's whole region: the peg for the post-condition
+            from skills.hang_geometry import hook_points
+
+            self.state["target_points"] = hook_points(self.ctx.memory, self.step.target, tgt.points)
         if self.step.op in ("push", "press"):
             self.ctx.robot.set_gripper(0.0)  # a closed hand is the pusher / the pressing pad
         return py_trees.common.Status.SUCCESS
@@ -191,7 +195,36 @@ def _post_condition(op: str, ctx: SkillContext, step: Step, state: dict) -> Call
             return f"lost the {step.target} handle"
         return None if d >= 0.8 * dist else f"hand moved {d * 100:.1f} cm, need {80 * dist:.1f} cm"
 
+    def door_turned(sign: float) -> str | None:
+        """A hinged door's opening angle, seen in the object's points about the held handle (the TCP)."""
+        from flow.articulation import DOOR_RANGE_RAD, door_state
+
+        if ctx.robot.gripper_width() < 0.003:
+            return f"lost the {step.target} handle"
+        from flow.articulation import door_angle_now
+
+        door = py_trees.blackboard.Blackboard.storage.get(f"/step{state.get('step_index')}/door")
+        if door is None:  # no hinge from the flow's first prediction: look now
+            try:
+                pts = _observe_region(ctx, step.target).points
+            except GroundingError as e:
+                return str(e)
+            seen = door_state(pts, ctx.robot.tcp()[:3, 3])
+            if seen is None:
+                return f"no door plane seen behind the {step.target} handle"
+            angle = float(np.degrees(seen[1]))
+        else:  # the angle first seen, followed since by the held hand's turn about the hinge
+            angle = float(np.degrees(door_angle_now(door, ctx.robot.tcp()[:3, :3])))
+        frac = float(p.get("fraction", 0.8 if sign > 0 else 0.05))
+        need = np.degrees(DOOR_RANGE_RAD) * (frac - 0.03 if sign > 0 else frac + 0.03)
+        ok = angle >= need if sign > 0 else angle <= need
+        return None if ok else f"door open {angle:.0f}°, need {'≥' if sign > 0 else '≤'} {need:.0f}°"
+
     def check() -> str | None:
+        from flow.articulation import is_hinged
+
+        if op in ("open", "close") and is_hinged(ctx.text(step.target)):
+            return door_turned(+1.0 if op == "open" else -1.0)
         if op in ("open", "pull"):
             return moved_hand(+1.0, float(p.get("distance_m", 0.15)))
         if op == "close":
@@ -229,19 +262,35 @@ def _post_condition(op: str, ctx: SkillContext, step: Step, state: dict) -> Call
                 z = float(held_points(ctx.robot.tcp(), model[1])[:, 2].min())
             need = state["target_bottom"] + 0.012
             return None if z <= need else f"blade at {z:.3f} m, need ≤ {need:.3f} m"
-        if op == "hang_on":
-            return None  # judged after release by the Check below
+        if op == "hang_on":  # the ring's hole at its rest on the peg (the held model at the TCP); hung: the Check
+            from skills.behaviours import held_points
+            from skills.hang_geometry import mug_handle, peg_geometry, rest_point
+
+            model = py_trees.blackboard.Blackboard.storage.get("/held_model")
+            if model is None or model[0] != step.tool or "target_points" not in state:
+                return None
+            H = mug_handle(held_points(ctx.robot.tcp(), model[1]))
+            d = float(np.linalg.norm(H.hole - rest_point(H, peg_geometry(state["target_points"]))))
+            return None if d < 0.012 else f"handle ring {d * 100:.1f} cm from its rest on the peg"
         raise ValueError(f"no post-condition for `{op}`")
 
     return check
 
 
-def _hung_check(ctx: SkillContext, step: Step) -> Callable[[], str | None]:
+def _hung_check(ctx: SkillContext, step: Step, state: dict | None = None) -> Callable[[], str | None]:
     def check() -> str | None:
         try:
             pts = _observe_region(ctx, step.tool).points
         except GroundingError as e:
             return str(e)
+        hook = (state or {}).get("target_points")
+        if hook is not None:  # a hanging mug touches the hook (alike in colour): one cluster; drop the hook's points
+            from scipy.spatial import cKDTree
+
+            d, _ = cKDTree(hook).query(pts, distance_upper_bound=0.01)
+            if (~np.isfinite(d)).sum() < 10:
+                return f"{step.tool} not seen apart from {step.target}"
+            pts = pts[~np.isfinite(d)]
         bottom = float(np.percentile(pts[:, 2], 3))
         return None if bottom > 0.05 else f"{step.tool} fell (bottom at {bottom:.3f} m)"
     return check
@@ -325,7 +374,7 @@ def _generic_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.B
     from skills.registry import SKILLS
 
     spec = SKILLS[step.op]
-    state: dict = {}
+    state: dict = {"step_index": i}
     grounds = []
     if step.tool is not None:
         grounds.append(Ground(ctx, i, "tool", step.tool))
@@ -342,7 +391,7 @@ def _generic_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.B
         children.append(_Retreat(ctx, 0.08, upright=step.op == "pour", state=state,
                                  dwell_s=1.5 if step.op == "pour" else 0.0, i=i))
     if step.op == "hang_on":
-        children.append(Check(ctx, i, f"{step.tool} hangs on {step.target}", _hung_check(ctx, step)))
+        children.append(Check(ctx, i, f"{step.tool} hangs on {step.target}", _hung_check(ctx, step, state)))
     return _seq(f"{i}: {step.op} {step.target}" + (f" with {step.tool}" if step.tool else ""), children)
 
 

@@ -87,3 +87,73 @@ def test_rim_grasp_pinches_the_wall_of_a_wide_mug_away_from_its_handle():
                           for r in np.linspace(0.0, 0.04, 6)])
     solid = np.concatenate([wall, lid])
     assert sample_rim_grasps(solid, np.zeros((0, 3)), lambda T: True) == []  # a closed top has no rim
+
+
+def _synthetic_mug(handle_deg: float, seen: bool = True) -> np.ndarray:
+    """A mug (radius 4 cm, 9 cm tall) at (0.5, 0) with a 3.5 cm handle ring toward handle_deg."""
+    th = np.linspace(-np.pi, np.pi, 120, endpoint=False)
+    wall = np.concatenate([np.stack([0.5 + r * np.cos(th), r * np.sin(th), np.full_like(th, z)], 1)
+                           for r in (0.035, 0.04) for z in np.linspace(0.01, 0.09, 9)])
+    if not seen:
+        return wall
+    a = np.radians(handle_deg)
+    u = np.array([np.cos(a), np.sin(a), 0.0])
+    rr = np.linspace(0.042, 0.073, 12)
+    bars = [np.array([0.5, 0, 0]) + np.outer(rr, u) + [0, 0, z] for z in (0.074, 0.016)]
+    outer = np.array([0.5, 0, 0]) + 0.071 * u + np.outer(np.linspace(0.016, 0.074, 12), [0, 0, 1.0])
+    return np.concatenate([wall, *bars, outer])
+
+
+def test_mug_handle_finds_the_ring_from_points_outside_the_rim():
+    from skills.hang_geometry import mug_handle
+
+    for deg in (60.0, 115.0, -30.0):
+        H = mug_handle(_synthetic_mug(deg))
+        a = np.radians(deg)
+        assert np.degrees(np.arccos(H.direction @ [np.cos(a), np.sin(a), 0.0])) < 3.0
+        hole_true = np.array([0.5 + 0.0535 * np.cos(a), 0.0535 * np.sin(a), 0.045])
+        assert np.linalg.norm(H.hole - hole_true) < 0.006
+        assert H.seen > 0 and 0.008 < H.hole_half[0] < 0.016
+    unseen = mug_handle(_synthetic_mug(0.0, seen=False), cam_pos=np.array([0.2, -0.8, 0.6]))
+    assert unseen.seen == 0 and unseen.direction @ np.array([0.3, 0.8, 0.0]) > 0  # away from the camera
+
+
+def _synthetic_hook(yaw_deg: float) -> np.ndarray:
+    """A 30 cm post at (0.68, 0.12) with a 10 cm peg at 25 cm toward yaw_deg (12 mm thick, 16 mm stopper)."""
+    rng = np.random.default_rng(0)
+    post = np.c_[rng.uniform(-0.0125, 0.0125, (600, 2)) + [0.68, 0.12], rng.uniform(0.01, 0.3, 600)]
+    a = np.radians(yaw_deg)
+    e, n = np.array([np.cos(a), np.sin(a)]), np.array([-np.sin(a), np.cos(a)])
+    s = rng.uniform(0.0125, 0.1125, 300)
+    peg = np.c_[[0.68, 0.12] + np.outer(s, e) + np.outer(rng.uniform(-0.006, 0.006, 300), n),
+                rng.uniform(0.244, 0.256, 300)]
+    s2 = rng.uniform(0.1025, 0.1125, 40)
+    stop = np.c_[[0.68, 0.12] + np.outer(s2, e), rng.uniform(0.256, 0.266, 40)]
+    return np.concatenate([post, peg, stop])
+
+
+def test_peg_geometry_gives_the_peg_axis_tip_and_stopper():
+    from skills.hang_geometry import peg_geometry
+
+    for yaw in (180.0, 150.0):
+        P = peg_geometry(_synthetic_hook(yaw))
+        a = np.radians(yaw)
+        assert P.direction @ [np.cos(a), np.sin(a), 0.0] > 0.995
+        tip = np.array([0.68 + 0.1125 * np.cos(a), 0.12 + 0.1125 * np.sin(a), 0.25])
+        assert np.linalg.norm(P.tip - tip) < 0.006
+        assert abs(P.half - 0.006) < 0.002 and abs(P.stopper_top - 0.266) < 0.003
+
+
+def test_hang_keypoints_thread_the_ring_along_the_peg():
+    from dataclasses import replace
+
+    from skills.hang_geometry import hang_keypoints, mug_handle, peg_geometry, threading_height
+
+    H, P = mug_handle(_synthetic_mug(115.0)), peg_geometry(_synthetic_hook(180.0))
+    legs = hang_keypoints(H, P)  # far from the peg: lift, over the point beyond the tip, down
+    (g1, y1), (g2, y2), (g3, y3) = legs
+    assert g1[2] > P.stopper_top + (H.hole[2] - H.bottom) and abs(y2 - np.radians(-25.0)) < np.radians(3)
+    assert abs(g3[2] - threading_height(P)) < 1e-9 and (g3 - P.tip) @ P.direction > 0.03
+    H2 = replace(H, hole=g3, direction=np.array([0.0, 1.0, 0.0]))
+    (m, _), (on, _), (rest, yaw) = hang_keypoints(H2, P)  # lined up: slide over the peg, lower onto it
+    assert (on - P.tip) @ P.direction < -0.02 and rest[2] < on[2] and abs(yaw) < 0.01

@@ -168,6 +168,7 @@ class TrainConfig:
     log_every: int = 50
     device: str = "auto"  # "auto" | "cpu" | "cuda"
     num_workers: int = 0
+    op_balance: float = 0.0  # sampling weight ∝ (clips of the op)^-op_balance: 0 uniform over clips, 1 over ops
 
     def __post_init__(self) -> None:
         for name in ("steps", "batch_size", "n_scene", "n_query", "log_every"):
@@ -176,6 +177,7 @@ class TrainConfig:
         for name in ("weight_decay", "warmup", "grad_clip", "ckpt_every", "num_workers"):
             _nonneg(name, getattr(self, name))
         _check(self.device in ("auto", "cpu", "cuda"), f"`device` must be 'auto', 'cpu' or 'cuda', got {self.device!r}")
+        _check(0.0 <= self.op_balance <= 1.0, f"`op_balance` must be in [0, 1], got {self.op_balance}")
 
 
 @dataclass

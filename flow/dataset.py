@@ -109,6 +109,14 @@ class FlowDataset(Dataset):
                 raise KeyError(f"unknown split `{split}`; known: {', '.join(self.manifest['split'])}")
             self.indices = list(self.manifest["split"][split])
 
+    def ops(self) -> list[str]:
+        """The op of every item of this split (reads only the shards' `op` column)."""
+        cols = {}
+        for si, name in enumerate(self.manifest["shards"]):
+            with np.load(os.path.join(self.root, name)) as z:
+                cols[si] = [str(o) for o in z["op"]]
+        return [cols[si][r] for si, r in (self._index[i] for i in self.indices)]
+
     def _shard(self, si: int) -> dict[str, np.ndarray]:
         if si not in self._cache:
             with np.load(os.path.join(self.root, self.manifest["shards"][si])) as z:

@@ -18,7 +18,7 @@ from typing import Any, Callable, Sequence
 
 import torch
 import torch.distributed as dist
-from torch.utils.data import DataLoader, DistributedSampler, RandomSampler
+from torch.utils.data import DataLoader, DistributedSampler, RandomSampler, WeightedRandomSampler
 
 from flow.config import PRESETS, FlowConfig, preset
 from flow.dataset import FlowDataset, TrainView, collate, make_synthetic
@@ -50,6 +50,15 @@ def load_samples(data: str, cfg: FlowConfig, split: str = "train") -> Any:
         return make_synthetic(n, seed=cfg.train.seed, n_scene=max(cfg.train.n_scene, 64),
                               horizon=cfg.model.horizon)
     return FlowDataset(data, split)
+
+
+def op_weights(samples: Any, balance: float) -> torch.Tensor:
+    """(N,) sampling weights ∝ count(op)^-balance (1 = every op equally often)."""
+    ops = samples.ops() if hasattr(samples, "ops") else [str(s["op"]) for s in samples]
+    counts: dict[str, int] = {}
+    for o in ops:
+        counts[o] = counts.get(o, 0) + 1
+    return torch.tensor([counts[o] ** -balance for o in ops], dtype=torch.double)
 
 
 def resume_path(out: str) -> str:
@@ -119,6 +128,9 @@ def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progr
     view = TrainView(samples, tc.n_scene, tc.n_query, cfg.diffusion.disp_scale, seed=tc.seed + 7919 * rank + step)
     if world > 1:
         sampler: Any = DistributedSampler(view, num_replicas=world, rank=rank, shuffle=True, seed=tc.seed, drop_last=True)
+    elif tc.op_balance > 0:  # rare ops (press, push) drawn more often
+        sampler = WeightedRandomSampler(op_weights(samples, tc.op_balance), num_samples=len(view), replacement=True,
+                                        generator=torch.Generator().manual_seed(tc.seed + step))
     else:
         sampler = RandomSampler(view, generator=torch.Generator().manual_seed(tc.seed + step))
     loader = DataLoader(view, batch_size=tc.batch_size, sampler=sampler, collate_fn=collate,

@@ -20,7 +20,7 @@ from skills.context import SkillContext
 from skills.grasp import grasp_pose
 
 HOVER_M = 0.06  # the hand comes down onto the pre-contact pose from this far above it
-PRESS_GAP_M = 0.05  # press: the pad waits this far above the target's top (demo clips start ≥ 4 cm above)
+PRESS_GAP_M = 0.10  # press: the pad waits this far above the target's top (demo clips mostly start 5-12 cm above)
 
 
 def precontact_pose(op: str, target: np.ndarray, params: dict, home_yaw: float = 0.0) -> np.ndarray:

@@ -79,3 +79,18 @@ def test_ddp_two_processes_keep_identical_parameters(tmp_path):
     l1 = json.loads((tmp_path / "rank1.json").read_text())
     assert len(l0) == len(l1) == 3 and l0 != l1  # each rank saw its own shard of the data
     assert load_checkpoint(cfg.train.out)[2]["step"] == 3
+
+
+def test_op_balance_weights_equalise_ops():
+    from flow.config import TrainConfig
+    from flow.train import op_weights
+
+    samples = [{"op": "pour"}] * 90 + [{"op": "press"}] * 10
+    w = op_weights(samples, 1.0)
+    share = float(w[90:].sum() / w.sum())
+    assert abs(share - 0.5) < 1e-9  # balance 1: every op equally often
+    assert abs(float(op_weights(samples, 0.0)[90:].sum() / 100) - 0.1) < 1e-9  # 0: uniform over clips
+    half = float(op_weights(samples, 0.5)[90:].sum() / op_weights(samples, 0.5).sum())
+    assert 0.1 < half < 0.5
+    with pytest.raises(ValueError, match="op_balance"):
+        TrainConfig(op_balance=1.5)

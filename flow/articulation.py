@@ -114,9 +114,9 @@ def estimate_hinge(pts: np.ndarray, handle: np.ndarray) -> Hinge | None:
     near_side, near_top = min(-left, right), top
     if near_side < near_top:  # the handle sits by a side edge: hinged on the other side
         e = left if -left > right else right
-        point, axis, kind, radius = foot + h * e, np.array([0.0, 0.0, 1.0]) if abs(v[2]) > 0.9 else v, "side", abs(e)
+        point, axis, kind = foot + h * e, np.array([0.0, 0.0, 1.0]) if abs(v[2]) > 0.9 else v, "side"
     else:  # by the top edge: hinged at the bottom
-        point, axis, kind, radius = foot + v * low, h, "bottom", abs(low)
+        point, axis, kind = foot + v * low, h, "bottom"
     point = point + axis * float((handle - point) @ axis)  # level with the handle
     return Hinge(point, _unit(axis), n, kind, float(np.linalg.norm((handle - point) - axis * ((handle - point) @ axis))))
 
@@ -224,3 +224,68 @@ def door_angle_now(door: dict, R_world_ee: np.ndarray) -> float:
     a = door["hinge"].axis
     rv = Rotation.from_matrix(R_world_ee @ door["R0"].T).as_rotvec()
     return float(door["angle0"] + door["sign"] * (rv @ a))
+
+
+# --- bottom-hinged doors past the arm's reach: let go, push the rest of the arc down -----------
+
+BOTTOM_PULL_FRACTION = 0.4  # prior: a top-down grasp on a bottom-hinged door's bar follows ~36° of its arc
+LEAF_THICKNESS_M = 0.016  # prior: a door leaf's thickness (the inner face lies this far behind the outer)
+
+
+def door_top_edge(pts: np.ndarray, hinge: Hinge, toward: np.ndarray,
+                  window_rad: tuple[float, float] = (-0.6, 0.25)) -> tuple[np.ndarray, float, float] | None:
+    """A bottom-hinged door's top edge among object points (N, 3, world), looking in a wedge about
+    the hinge line around the direction of `toward` (3,; e.g. the handle let go of): the top edge
+    faces the camera where the door's faces are seen edge-on. `window_rad`: the wedge, in the
+    opening sense (negative: toward closed) from `toward`'s direction.
+
+    → (unit door direction u (3,) from the hinge line to the top edge, the edge's distance from the
+    hinge line, the door's tilt from upright (rad) = its opening angle), or None."""
+    a = hinge.axis
+    rel = pts - hinge.point
+    along = rel @ a
+    perp = rel - along[:, None] * a
+    r = np.linalg.norm(perp, axis=1)
+    t = toward - hinge.point
+    t = _unit(t - a * float(t @ a))
+    up = _unit(np.array([0.0, 0.0, 1.0]) - a * a[2])
+    sgn = 1.0 if float(np.cross(up, t) @ a) >= 0 else -1.0  # the opening sense: from upright toward `toward`
+    ang = np.arctan2((np.cross(t, perp) @ a) * sgn, perp @ t)  # signed from `toward`, + = further open
+    strip = np.abs(along - float((toward - hinge.point) @ a)) < 0.08
+    sel = strip & (r > 0.06) & (r < 0.6) & (ang > window_rad[0]) & (ang < window_rad[1])
+    if sel.sum() < 10:
+        return None
+    edge = float(np.percentile(r[sel], 98))
+    rim = sel & (r > edge - 0.02)
+    u = _unit(perp[rim].mean(axis=0))
+    return u, edge, float(np.arccos(np.clip(u @ up, -1.0, 1.0)))
+
+
+def push_contact(pts: np.ndarray, toward: np.ndarray, hinge: Hinge,
+                 below_edge_m: float = 0.03) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """A bottom-hinged door let go of, part open: object points (N, 3, world) and the let-go handle
+    (3,) → (fingertip contact (3,) just off the door's inner (upper) face, `below_edge_m` short of
+    its top edge level with the handle; the inner face's outward normal (3,); the door's opening
+    angle (rad) seen), or None (no top edge seen)."""
+    seen = door_top_edge(pts, hinge, toward)
+    if seen is None:
+        return None
+    u, edge, angle = seen
+    w = _unit(np.cross(hinge.axis, u))
+    w = w if w[2] > 0 else -w  # the inner face faces up on an opened bottom-hinged door
+    base = hinge.point + hinge.axis * float((toward - hinge.point) @ hinge.axis)
+    # the edge points lie mid-leaf: the inner face is half the leaf's thickness above them
+    contact = base + u * (edge - below_edge_m) + w * (LEAF_THICKNESS_M / 2 + 0.004)
+    return contact, w, angle
+
+
+def push_keypoints(contact: np.ndarray, face_normal: np.ndarray, hinge: Hinge, sign: float, turn_rad: float,
+                   press_m: float = 0.008, clearance_m: float = 0.08) -> list[np.ndarray]:
+    """Fingertip keypoints (each (3,), world) pushing a door down its arc from `contact`: above
+    it, on it, then pressed `press_m` into the face and carried `turn_rad` about the hinge line in
+    ARC_STEP_RAD steps (`sign`: the opening sense about hinge.axis, as `opening_sign`)."""
+    r = contact - face_normal * press_m - hinge.point
+    n = max(1, int(np.ceil(turn_rad / ARC_STEP_RAD)))
+    arc = [hinge.point + Rotation.from_rotvec(hinge.axis * sign * turn_rad * k / n).as_matrix() @ r
+           for k in range(1, n + 1)]
+    return [contact + np.array([0.0, 0.0, clearance_m]), contact, *arc]

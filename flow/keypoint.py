@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from flow.articulation import ARC_STEP_RAD, arc_frames, door_state, door_turn, is_hinged
+from flow.articulation import ARC_STEP_RAD, BOTTOM_PULL_FRACTION, arc_frames, door_state, door_turn, is_hinged
 from flow.base import HORIZON, FlowPredictor, FlowQuery, register_flow
 
 
@@ -191,8 +191,10 @@ class KeypointFlow(FlowPredictor):
                 else door_state(np.asarray(q.context.get("target_points", tgt)), ct)
             if state is not None:
                 hinge, angle = state
-                default = 0.8 if q.op == "open" else 0.05
-                turn = door_turn(q.op, float(p.get("fraction", default)), angle)
+                frac = float(p.get("fraction", 0.8 if q.op == "open" else 0.05))
+                if q.op == "open" and hinge.kind == "bottom":  # pulled this far; pushed down the rest
+                    frac = min(frac, BOTTOM_PULL_FRACTION)
+                turn = door_turn(q.op, frac, angle)
                 n = max(T, int(np.ceil(turn / ARC_STEP_RAD)) + 1)  # more frames than the horizon on an arc
                 pos, rot = arc_frames(ct, hinge, turn, n, opening=q.op == "open")
                 path = pos - ct

@@ -3,7 +3,8 @@ the regrasp gate of the one-step recovery.
 
 `PlanGrasp` chooses candidates by what the object is for (`skills.grasp_ops`: pour,
 cut, hang_on), then handles (front / from above), then top-down antipodal, then rims;
-`ExecuteGrasp` runs pregrasp → approach → close → verify (finger gap) with one regrasp
+`ExecuteGrasp` runs (from above the scene) pregrasp → approach → close → verify (finger gap), each motion
+phase under a sim-time limit, with one regrasp
 on the next candidate; `GraspLost` is SUCCESS only when a step failed because the hand
 came up empty. Blackboard keys as in `skills.behaviours`.
 """
@@ -15,7 +16,7 @@ from py_trees.common import Status
 from grounding.base import GroundingError, Region
 from skills.behaviours import StepBehaviour
 from skills.context import SkillContext
-from skills.grasp import GraspConfig, pregrasp, sample_grasps, sample_handle_grasps, sample_rim_grasps
+from skills.grasp import GraspConfig, sample_grasps, sample_handle_grasps, sample_rim_grasps
 
 
 def _obstacles(ctx: SkillContext, obs, exclude: str) -> np.ndarray:
@@ -91,10 +92,71 @@ class PlanGrasp(StepBehaviour):
         return score
 
 
-class ExecuteGrasp(StepBehaviour):
-    """pregrasp → approach → close → verify (finger gap); one regrasp with the next candidate."""
+def scene_top(memory: dict, cap_m: float = 0.5) -> float:
+    """World z (m) 5 cm above the highest grounded point of any remembered object (open doors
+    included; memory: (object id, part) → (Region, sim time)), at most `cap_m`; 0 when none."""
+    tops = [float(np.percentile(reg.points[:, 2], 99)) for reg, _ in memory.values() if len(reg.points)]
+    return min(cap_m, max(tops) + 0.05) if tops else 0.0
 
-    PHASES = ("pregrasp", "approach", "close", "verify")
+
+def path_blocked(a: np.ndarray, b: np.ndarray, cloud: np.ndarray | None, clearance_m: float = 0.05) -> bool:
+    """Whether the straight TCP segment a → b (3,) passes within `clearance_m` of a grounded point
+    (cloud (N, 3), world); None: unknown, taken as blocked."""
+    if cloud is None:
+        return True
+    if len(cloud) == 0:
+        return False
+    n = max(2, int(np.ceil(np.linalg.norm(b - a) / 0.01)) + 1)
+    seg = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+    from scipy.spatial import cKDTree
+
+    return bool(np.any(cKDTree(cloud).query(seg, k=1)[0] < clearance_m))
+
+
+def scene_cloud(memory: dict, max_points: int = 20000) -> np.ndarray:
+    """All remembered objects' grounded points (N, 3, world), subsampled."""
+    pts = [reg.points for reg, _ in memory.values() if len(reg.points)]
+    if not pts:
+        return np.zeros((0, 3))
+    P = np.concatenate(pts)
+    return P[:: max(1, len(P) // max_points)]
+
+
+def approach_legs(here: np.ndarray, pre: np.ndarray, T: np.ndarray, top: float,
+                  cloud: np.ndarray | None = None) -> list[tuple[str, np.ndarray, float]]:
+    """The motion phases (name, T_world_ee goal, speed) from the commanded TCP `here` to the grasp
+    `T` via its pregrasp `pre`. Where the straight move to the pregrasp runs into grounded points
+    (`cloud`; None: always), it comes down onto the pregrasp from `top` (world z) when either lies
+    lower: straight up first (when the hand must travel sideways), then over the pregrasp."""
+    legs: list[tuple[str, np.ndarray, float]] = []
+    if not path_blocked(here[:3, 3], pre[:3, 3], cloud):
+        return [("pregrasp", pre, 1.0), ("approach", T, 0.4)]
+    if here[2, 3] < top - 0.02 and np.linalg.norm(here[:2, 3] - pre[:2, 3]) > 0.05:
+        up = here.copy()
+        up[2, 3] = top
+        legs.append(("lift", up, 1.0))
+    if pre[2, 3] < top - 0.02:
+        above = pre.copy()
+        above[2, 3] = top
+        legs.append(("above", above, 1.0))
+    return legs + [("pregrasp", pre, 1.0), ("approach", T, 0.4)]
+
+
+def phase_limit_s(dist_m: float, speed: float, v_lin: float) -> float:
+    """Sim-time limit (s) of a straight TCP move of `dist_m` at `speed` × v_lin (m/s): three times
+    its cruise time plus 2 s for acceleration and settling."""
+    return 2.0 + 3.0 * dist_m / max(v_lin * speed, 1e-3)
+
+
+class ExecuteGrasp(StepBehaviour):
+    """open → (lift → above) → pregrasp → approach → close → verify (finger gap); one regrasp with
+    the next candidate when the grasp misses or a motion phase is blocked (its sim-time limit passes).
+
+    The hand comes down onto the pregrasp from above everything grounded on the table (open
+    doors, drawers): straight-line TCP moves through the scene would run into them."""
+
+    PHASES = ("open", "lift", "above", "pregrasp", "approach", "close", "verify")
+    V_LIN = 0.35  # m/s, the controller's TCP speed at speed 1 (runtime.control.Limits.v_lin)
 
     def __init__(self, ctx: SkillContext, step: int, object_id: str) -> None:
         super().__init__("Execute grasp", ctx, step, reads=("grasps",), writes=("/held", "/held_model"))
@@ -107,23 +169,60 @@ class ExecuteGrasp(StepBehaviour):
     def _start(self) -> None:
         grasps = self.get("grasps")
         self.g = grasps[min(self.cand, len(grasps) - 1)]
-        self.phase, self.t_phase = "open", self.ctx.robot.sim_time
+        self.phase, self.t_phase, self.limit_s = "open", self.ctx.robot.sim_time, 0.3
         self.ctx.robot.set_gripper(self.g.open_m)
+        self.legs = approach_legs(self.ctx.robot.commanded_tcp(), self.g.pregrasp(), self.g.T_world_ee,
+                                  scene_top(self.ctx.memory), scene_cloud(self.ctx.memory))
 
     def _go(self, phase: str, T: np.ndarray, speed: float = 1.0) -> None:
-        self.phase, self.t_phase = phase, self.ctx.robot.sim_time
+        """Start the motion of `phase` to T_world_ee, with a sim-time limit from its length."""
+        dist = float(np.linalg.norm(T[:3, 3] - self.ctx.robot.commanded_tcp()[:3, 3]))
+        self.phase, self.t_phase, self.T_goal = phase, self.ctx.robot.sim_time, T
+        self.limit_s = phase_limit_s(dist, speed, self.V_LIN)
         self.ctx.robot.move_to(T, speed)
+
+    def _next_leg(self) -> None:
+        while self.legs:
+            phase, T, speed = self.legs.pop(0)
+            if phase in ("lift", "above") and not self.ctx.robot.reachable(T):
+                continue  # a via point is a convenience: skip it where the arm cannot go
+            self._go(phase, T, speed)
+            return
+        r = self.ctx.robot
+        r.set_gripper(0.0)
+        self.phase, self.t_phase, self.limit_s = "close", r.sim_time, 0.6
+
+    def _blocked(self, why: str) -> Status | None:
+        """A phase did not finish: retreat and regrasp with the next candidate once, else fail."""
+        r = self.ctx.robot
+        if self.attempt >= 1 or self.phase == "retreat":
+            return self.fail(f"{self.phase}: {why}")
+        self.attempt += 1
+        self.cand += 1
+        self.ctx.recover(self.step, f"grasp {why}; regrasp with candidate {self.cand}")
+        r.set_gripper(self.g.open_m)
+        a = np.array([0.0, 0.0, -1.0]) if self.g.approach is None else np.asarray(self.g.approach, float)
+        back = r.commanded_tcp()
+        back[:3, 3] -= a * 0.08  # back off against the approach (up, for a top-down grasp)
+        self._go("retreat", back)
+        return None
 
     def update(self) -> Status:
         r, now = self.ctx.robot, self.ctx.robot.sim_time
         try:
-            if self.phase == "open" and now - self.t_phase > 0.3:
-                self._go("pregrasp", self.g.pregrasp())
-            elif self.phase == "pregrasp" and r.motion_done():
-                self._go("approach", self.g.T_world_ee, speed=0.4)
-            elif self.phase == "approach" and r.motion_done():
-                r.set_gripper(0.0)
-                self.phase, self.t_phase = "close", now
+            moving = self.phase in ("lift", "above", "pregrasp", "approach", "retreat")
+            if moving and not r.motion_done() and now - self.t_phase > self.limit_s:
+                err = float(np.linalg.norm(r.tcp()[:3, 3] - self.T_goal[:3, 3]))
+                why = f"{self.phase} not reached in {self.limit_s:.1f} s (TCP {err * 100:.1f} cm off)"
+                self.ctx.event(self.step, why, "WARN")
+                r.hold()
+                out = self._blocked(why)
+                if out is not None:
+                    return out
+            elif self.phase == "open" and now - self.t_phase > self.limit_s:
+                self._next_leg()
+            elif self.phase in ("lift", "above", "pregrasp", "approach") and r.motion_done():
+                self._next_leg()
             elif self.phase == "close" and now - self.t_phase > 0.6:
                 w = r.gripper_width()
                 if w > 0.003:
@@ -136,12 +235,8 @@ class ExecuteGrasp(StepBehaviour):
                     self.feedback_message = f"holding, finger gap {w * 100:.1f} cm"
                     return Status.SUCCESS
                 if self.attempt >= 1:
-                    return self.fail(f"grasp missed twice (finger gap {w * 1000:.0f} mm)")
-                self.attempt += 1
-                self.cand += 1
-                self.ctx.recover(self.step, f"grasp missed (gap {w * 1000:.0f} mm); regrasp with candidate {self.cand}")
-                r.set_gripper(0.08)
-                self._go("retreat", pregrasp(r.commanded_tcp(), 0.08))
+                    return self.fail(f"grasp missed after a regrasp (finger gap {w * 1000:.0f} mm)")
+                self._blocked(f"missed (gap {w * 1000:.0f} mm)")
             elif self.phase == "retreat" and r.motion_done():
                 self._start()
         except Exception as e:  # Unreachable and friends: report, never crash the tree

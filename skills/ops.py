@@ -196,29 +196,9 @@ def _post_condition(op: str, ctx: SkillContext, step: Step, state: dict) -> Call
         return None if d >= 0.8 * dist else f"hand moved {d * 100:.1f} cm, need {80 * dist:.1f} cm"
 
     def door_turned(sign: float) -> str | None:
-        """A hinged door's opening angle, seen in the object's points about the held handle (the TCP)."""
-        from flow.articulation import DOOR_RANGE_RAD, door_state
+        from skills.door_ops import door_check
 
-        if ctx.robot.gripper_width() < 0.003:
-            return f"lost the {step.target} handle"
-        from flow.articulation import door_angle_now
-
-        door = py_trees.blackboard.Blackboard.storage.get(f"/step{state.get('step_index')}/door")
-        if door is None:  # no hinge from the flow's first prediction: look now
-            try:
-                pts = _observe_region(ctx, step.target).points
-            except GroundingError as e:
-                return str(e)
-            seen = door_state(pts, ctx.robot.tcp()[:3, 3])
-            if seen is None:
-                return f"no door plane seen behind the {step.target} handle"
-            angle = float(np.degrees(seen[1]))
-        else:  # the angle first seen, followed since by the held hand's turn about the hinge
-            angle = float(np.degrees(door_angle_now(door, ctx.robot.tcp()[:3, :3])))
-        frac = float(p.get("fraction", 0.8 if sign > 0 else 0.05))
-        need = np.degrees(DOOR_RANGE_RAD) * (frac - 0.03 if sign > 0 else frac + 0.03)
-        ok = angle >= need if sign > 0 else angle <= need
-        return None if ok else f"door open {angle:.0f}°, need {'≥' if sign > 0 else '≤'} {need:.0f}°"
+        return door_check(ctx, step, state, sign)
 
     def check() -> str | None:
         from flow.articulation import is_hinged
@@ -371,6 +351,7 @@ class _Retreat(py_trees.behaviour.Behaviour):
 
 
 def _generic_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Behaviour:
+    from flow.articulation import is_hinged
     from skills.registry import SKILLS
 
     spec = SKILLS[step.op]
@@ -386,7 +367,14 @@ def _generic_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.B
     children = [*grounds, _Record(ctx, i, step, state), *pre, predict, VerifyFlow(ctx, i, step.op, predict),
                 ExecuteFlow(ctx, i, step.op, predict, regrounds, _post_condition(step.op, ctx, step, state))]
     if spec.releases or step.op == "press":
-        children.append(Release(ctx, i))
+        door = step.op in ("open", "close") and is_hinged(ctx.text(step.target))
+        from skills.grasp import HANDLE_OPEN_M
+
+        children.append(Release(ctx, i, along_tool=door, open_m=HANDLE_OPEN_M if door else 0.08))
+        if door and step.op == "open":  # a bottom-hinged door: push the rest
+            from skills.door_ops import PushDoorDown
+
+            children.append(PushDoorDown(ctx, i, step.target, step.params, children[-1]))
     elif step.op in ("pour", "cut"):
         children.append(_Retreat(ctx, 0.08, upright=step.op == "pour", state=state,
                                  dwell_s=1.5 if step.op == "pour" else 0.0, i=i))

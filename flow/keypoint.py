@@ -98,6 +98,9 @@ def knife_parts(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     up = pts[:, 2] > float(np.percentile(pts[:, 2], 2)) + 0.006  # not the table's speckle at its foot
     width = np.array([np.ptp(lat[(k == b) & up]) if np.sum((k == b) & up) >= 3 else 0.0 for b in range(len(edges))])
     wide = np.flatnonzero(width > max(0.6 * width.max(), 0.008))
+    if len(wide) == 0:  # no wide run seen (a sparse or edge-on view): call the nearer half the handle
+        wide = np.flatnonzero(edges <= float(np.median(s)))
+        wide = wide if len(wide) else np.array([0])
     h0, h1 = edges[wide.min()], edges[wide.max()] + 0.01  # the handle's extent along the axis
     if np.sum(s > h1) < np.sum(s < h0):  # the blade is on the side with more thin points
         ax, s, h0, h1 = -ax, -s, -h1, -h0

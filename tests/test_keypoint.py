@@ -49,3 +49,13 @@ def test_place_ends_on_the_support_or_in_the_container(hollow):
 def test_unknown_flow_name():
     with pytest.raises(KeyError, match="keypoint"):
         make_flow("nope")
+
+
+def test_keypoint_cut_survives_a_knife_seen_edge_on():
+    """A held-out clip can show the knife as a thin line (no wide handle run): no crash."""
+    from flow.keypoint import knife_parts
+
+    rng = np.random.default_rng(0)
+    thin = np.c_[rng.uniform(0.4, 0.6, 60), rng.uniform(-0.001, 0.001, 60), np.full(60, 0.01)]
+    u, hc, blade = knife_parts(thin)
+    assert abs(abs(u[0]) - 1) < 1e-3 and blade.shape == (60,) and np.isfinite(hc).all()

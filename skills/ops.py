@@ -370,7 +370,10 @@ def _generic_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.B
         door = step.op in ("open", "close") and is_hinged(ctx.text(step.target))
         from skills.grasp import HANDLE_OPEN_M
 
-        children.append(Release(ctx, i, along_tool=door, open_m=HANDLE_OPEN_M if door else 0.08))
+        # after a press the hand sits low in the camera's view of the scene (it hid a drawer's handle
+        # from the next grasp's grounding): rise well clear of it
+        children.append(Release(ctx, i, retreat_m=0.25 if step.op == "press" else 0.1, along_tool=door,
+                                open_m=HANDLE_OPEN_M if door else 0.08))
         if door and step.op == "open":  # a bottom-hinged door: push the rest
             from skills.door_ops import PushDoorDown
 

@@ -104,6 +104,7 @@ class RGBDGrounder(Grounder):
         if len(pts) < 100:
             raise GroundingError("the depth image is (nearly) empty")
         pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts.astype(np.float64)))
+        o3d.utility.random.seed(0)  # open3d's RANSAC / down-sampling draw from a time-seeded RNG otherwise
         sub = pc.random_down_sample(min(1.0, 6000 / len(pts)))
         plane, inliers = sub.segment_plane(distance_threshold=0.004, ransac_n=3, num_iterations=150)
         n, d0 = np.asarray(plane[:3]), float(plane[3])

@@ -68,3 +68,13 @@ def test_touching_objects_are_split(scene):
 def test_missing_object_is_a_clear_error(scene):
     with pytest.raises(GroundingError, match="not visible"):
         make_grounder("rgbd").ground(scene.observe(), "x", "green block")
+
+
+def test_rgbd_grounding_is_deterministic(scene):
+    """Same frame → same region (open3d's RANSAC is seeded, not time-seeded)."""
+    obs = scene.observe()
+    g = make_grounder("rgbd")
+    a = g.ground(obs, "plate", "white plate")
+    for _ in range(3):
+        b = g.ground(obs, "plate", "white plate")
+        assert np.array_equal(a.mask, b.mask)

@@ -83,6 +83,16 @@ def _finish_articulated(body: int, spec: ObjectSpec, cid: int, joint: int, rng: 
                             physicsClientId=cid)
 
 
+def _assemble(spec: ObjectSpec, cid: int, floor: float, moving: Link, handle: Link, rng: tuple[float, float],
+              state: dict) -> Built:
+    """Carcass + the moving part (link 0: door or drawer) + its handle (link 1) → a finished Built."""
+    X, Y, Z = spec.size["x"], spec.size["y"], spec.size["z"]
+    body = multibody(_carcass(X, Y, Z, floor), 0.0, [moving, handle], tuple(spec.position), yaw_quat(spec.yaw_deg),
+                     _rgba(spec), cid)
+    _finish_articulated(body, spec, cid, 0, rng)
+    return Built(body, spec, Z, {"body": -1, moving.name: 0, "handle": 1}, joint=0, joint_range=rng, state=state)
+
+
 def build_oven(spec: ObjectSpec, cid: int) -> Built:
     X, Y, Z = spec.size["x"], spec.size["y"], spec.size["z"]
     floor = 0.03
@@ -93,13 +103,8 @@ def build_oven(spec: ObjectSpec, cid: int) -> Built:
                 limits=(-math.pi / 2, 0.0))
     handle = Link("handle", _bar_handle("y", min(0.09, Y / 2 - 0.03)), 0.1, 0, p.JOINT_FIXED,
                   pos=(-0.01 - STANDOFF, 0, hd - 0.035))
-    x, y, z = spec.position
-    body = multibody(_carcass(X, Y, Z, floor), 0.0, [door, handle], (x, y, z), yaw_quat(spec.yaw_deg),
-                     _rgba(spec), cid)
-    rng = (0.0, -math.pi / 2)
-    _finish_articulated(body, spec, cid, 0, rng)
-    return Built(body, spec, Z, {"body": -1, "door": 0, "handle": 1}, joint=0, joint_range=rng,
-                 state={"kind": "revolute", "hinge_axis": (0, 1, 0), "bar_axis": "y", "door_height": hd})
+    return _assemble(spec, cid, floor, door, handle, (0.0, -math.pi / 2),
+                     {"kind": "revolute", "hinge_axis": (0, 1, 0), "bar_axis": "y", "door_height": hd})
 
 
 def build_cabinet(spec: ObjectSpec, cid: int) -> Built:
@@ -111,13 +116,8 @@ def build_cabinet(spec: ObjectSpec, cid: int) -> Built:
                 inertial_pos=(0, wd / 2, 0.005 + hd / 2), limits=(0.0, math.pi / 2))
     handle = Link("handle", _bar_handle("z", min(0.07, hd / 2 - 0.03)), 0.1, 0, p.JOINT_FIXED,
                   pos=(-0.01 - STANDOFF, wd - 0.035, min(0.55 * Z, 0.22)))
-    x, y, z = spec.position
-    body = multibody(_carcass(X, Y, Z, floor), 0.0, [door, handle], (x, y, z), yaw_quat(spec.yaw_deg),
-                     _rgba(spec), cid)
-    rng = (0.0, math.pi / 2)
-    _finish_articulated(body, spec, cid, 0, rng)
-    return Built(body, spec, Z, {"body": -1, "door": 0, "handle": 1}, joint=0, joint_range=rng,
-                 state={"kind": "revolute", "hinge_axis": (0, 0, 1), "bar_axis": "z", "door_width": wd})
+    return _assemble(spec, cid, floor, door, handle, (0.0, math.pi / 2),
+                     {"kind": "revolute", "hinge_axis": (0, 0, 1), "bar_axis": "z", "door_width": wd})
 
 
 def build_drawer(spec: ObjectSpec, cid: int) -> Built:
@@ -137,13 +137,8 @@ def build_drawer(spec: ObjectSpec, cid: int) -> Built:
                   (-X / 2 - 0.01, 0, floor), inertial_pos=(0.01 + d / 2, 0, ht / 2), limits=(0.0, travel))
     handle = Link("handle", _bar_handle("y", min(0.08, Y / 2 - 0.03)), 0.1, 0, p.JOINT_FIXED,
                   pos=(-0.01 - STANDOFF, 0, hf - 0.035))
-    x, y, z = spec.position
-    body = multibody(_carcass(X, Y, Z, floor), 0.0, [drawer, handle], (x, y, z), yaw_quat(spec.yaw_deg),
-                     _rgba(spec), cid)
-    rng = (0.0, travel)
-    _finish_articulated(body, spec, cid, 0, rng)
-    return Built(body, spec, Z, {"body": -1, "drawer": 0, "handle": 1}, joint=0, joint_range=rng,
-                 state={"kind": "prismatic", "axis": (-1, 0, 0), "bar_axis": "y"})
+    return _assemble(spec, cid, floor, drawer, handle, (0.0, travel),
+                     {"kind": "prismatic", "axis": (-1, 0, 0), "bar_axis": "y"})
 
 
 # --- button -------------------------------------------------------------------

@@ -12,7 +12,7 @@ import numpy as np
 import py_trees
 from py_trees.common import Access, Status
 
-from flow.base import FlowQuery
+from flow.base import SCENE_RADIUS_M, FlowQuery
 from grounding.base import GroundingError, Region
 from skills.context import SkillContext
 from skills.kabsch import flow_to_transforms
@@ -118,12 +118,20 @@ def held_points(T_world_ee: np.ndarray, pts_ee: np.ndarray) -> np.ndarray:
     return (pts_ee @ T_world_ee[:3, :3].T + T_world_ee[:3, 3]).astype(np.float32)
 
 
+def held_model_points(model: tuple | None, object_id: str, T_world_ee: np.ndarray) -> np.ndarray | None:
+    """The `/held_model` (object id, (N, 3) points in the TCP frame) stored at grasp time → its world
+    points at the hand pose T_world_ee, or None when the hand holds no model of `object_id`."""
+    if model is None or model[0] != object_id:
+        return None
+    return held_points(T_world_ee, model[1])
+
+
 class PredictFlow(StepBehaviour):
     """Queries (tool:target = 3:1) + scene cloud → flow (Nq, T, 3) → `/step<i>/flow`."""
 
     def __init__(self, ctx: SkillContext, step: int, op: str, params: dict, text: str, n_queries: int = 128) -> None:
         super().__init__("Predict flow", ctx, step, reads=("tool_region", "target_region", "obs", "/held_model"),
-                         writes=("flow", "flow_rows", "T_ee0"))
+                         writes=("flow", "flow_rows", "T_ee0", "door"))
         self.op, self.params, self.text, self.nq = op, params, text, n_queries
         self.attempt = 0
 
@@ -135,20 +143,18 @@ class PredictFlow(StepBehaviour):
         tool_region: Region | None = self.get("tool_region")
         tool_pts = tool_region.points if (tool_region is not None and SKILLS[self.op].kind == "o2o") \
             else ctx.robot.gripper_points(nt)
-        model = self.get("/held_model")
-        if model is not None and tool_region is not None and model[0] == tool_region.object_id:
-            tool_pts = held_points(ctx.robot.tcp(), model[1])  # the whole held object, blade included
+        if tool_region is not None:  # the whole held object as stored at grasp time, blade included
+            model_pts = held_model_points(self.get("/held_model"), tool_region.object_id, ctx.robot.tcp())
+            tool_pts = tool_pts if model_pts is None else model_pts
         tq = tool_pts[rng.choice(len(tool_pts), nt, replace=len(tool_pts) < nt)]
         gq = target.points[rng.choice(len(target.points), ng, replace=len(target.points) < ng)]
         # the training scenes' kind of cloud: the interaction region, the robot replaced by its finger pads
-        from flow.base import SCENE_RADIUS_M
-
         pads = ctx.robot.gripper_points(64)
         scene = self.get("obs").scene_cloud(ctx.n_scene_points, seed=ctx.seed + self.step,
                                             centre=np.concatenate([tq, gq]).mean(0), radius_m=SCENE_RADIUS_M,
                                             exclude_self=True, extra=pads)
         context = {"target_points": target.points}  # the whole grounded region (door geometry)
-        door = self._door(target.points, tool_pts.mean(axis=0))
+        door = self._door(target, tool_pts.mean(axis=0))
         if door is not None:  # the hinge as first seen, the angle since followed by the hand's turn
             from flow.articulation import door_angle_now
 
@@ -168,21 +174,21 @@ class PredictFlow(StepBehaviour):
             ctx.tracer.log_flow(f"/world/flow/step{self.step}", flow)
         return Status.SUCCESS
 
-    def _door(self, pts: np.ndarray, handle: np.ndarray) -> dict | None:
+    def _door(self, target: Region, handle: np.ndarray) -> dict | None:
         """Open/close of a hinged door: its hinge and opening angle estimated once, at the step's
         first prediction (the door in full view) → `/step<i>/door`; later predictions reuse it."""
         from flow.articulation import door_state, is_hinged, opening_sign
 
-        if self.op not in ("open", "close") or not is_hinged(self.text.split("target =")[-1]):
+        if self.op not in ("open", "close") or not is_hinged(self.ctx.text(target.object_id)):
             return None
-        door = py_trees.blackboard.Blackboard.storage.get(self.key("door"))
+        door = self.get("door")
         if door is None or door.get("t") != self.t_start:
-            seen = door_state(pts, handle)
+            seen = door_state(target.points, handle)
             if seen is None:
                 return None
             door = {"hinge": seen[0], "angle0": seen[1], "sign": opening_sign(handle, seen[0]),
                     "R0": self.ctx.robot.tcp()[:3, :3].copy(), "t": self.t_start}
-            py_trees.blackboard.Blackboard.set(self.key("door"), door)
+            self.put("door", door)
         return door
 
     def initialise(self) -> None:

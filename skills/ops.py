@@ -13,7 +13,8 @@ import py_trees
 
 from grounding.base import GroundingError
 from runtime.spec import Step
-from skills.behaviours import Check, ExecuteFlow, Ground, PredictFlow, Release, Survey, VerifyFlow
+from skills.behaviours import (Check, ExecuteFlow, Ground, PredictFlow, Release, Survey, VerifyFlow,
+                               held_model_points)
 from skills.grasp_behaviours import ExecuteGrasp, GraspLost, PlanGrasp
 from skills.contact import PreContact
 from skills.context import SkillContext
@@ -234,22 +235,19 @@ def _post_condition(op: str, ctx: SkillContext, step: Step, state: dict) -> Call
             need = float(p.get("angle_deg", 110.0)) - 20.0
             return None if tilt >= need else f"tilted {tilt:.0f}°, need ≥ {need:.0f}°"
         if op == "cut":  # the held knife's lowest point (its model from the grasp), else the TCP
-            z = float(ctx.robot.tcp()[2, 3])
-            model = py_trees.blackboard.Blackboard.storage.get("/held_model")
-            if model is not None and model[0] == step.tool:
-                from skills.behaviours import held_points
-
-                z = float(held_points(ctx.robot.tcp(), model[1])[:, 2].min())
+            knife = held_model_points(py_trees.blackboard.Blackboard.storage.get("/held_model"), step.tool,
+                                      ctx.robot.tcp())
+            z = float(ctx.robot.tcp()[2, 3] if knife is None else knife[:, 2].min())
             need = state["target_bottom"] + 0.012
             return None if z <= need else f"blade at {z:.3f} m, need ≤ {need:.3f} m"
         if op == "hang_on":  # the ring's hole at its rest on the peg (the held model at the TCP); hung: the Check
-            from skills.behaviours import held_points
             from skills.hang_geometry import mug_handle, peg_geometry, rest_point
 
-            model = py_trees.blackboard.Blackboard.storage.get("/held_model")
-            if model is None or model[0] != step.tool or "target_points" not in state:
+            mug = held_model_points(py_trees.blackboard.Blackboard.storage.get("/held_model"), step.tool,
+                                    ctx.robot.tcp())
+            if mug is None or "target_points" not in state:
                 return None
-            H = mug_handle(held_points(ctx.robot.tcp(), model[1]))
+            H = mug_handle(mug)
             d = float(np.linalg.norm(H.hole - rest_point(H, peg_geometry(state["target_points"]))))
             return None if d < 0.012 else f"handle ring {d * 100:.1f} cm from its rest on the peg"
         raise ValueError(f"no post-condition for `{op}`")

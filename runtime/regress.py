@@ -47,9 +47,10 @@ def parse_variant(text: str, base: dict[str, str]) -> dict[str, str]:
 
 def label(cfg: dict[str, str], base: dict[str, str] | None = None) -> str:
     """Short column name: the keys that differ from `base` (all of them for the base itself)."""
-    keys = [k for k in CONFIG_KEYS if base is None or cfg[k] != base[k]] or list(CONFIG_KEYS)
     if base is None:
-        keys = [k for k in ("policy", "flow") if k in cfg]
+        keys = ["policy", "flow"]
+    else:
+        keys = [k for k in CONFIG_KEYS if cfg[k] != base[k]] or list(CONFIG_KEYS)
     return " ".join(f"{k}={Path(cfg[k]).name if k == 'flow' else cfg[k]}" for k in keys)
 
 

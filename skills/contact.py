@@ -15,7 +15,7 @@ import py_trees
 from py_trees.common import Status
 
 from flow.keypoint import push_contact, push_direction
-from grounding.base import Region
+from grounding.base import GroundingError, Region
 from skills.context import SkillContext
 from skills.grasp import grasp_pose
 
@@ -61,19 +61,25 @@ class PreContact(py_trees.behaviour.Behaviour):
         self.phase = "hover"
         region: Region = self.bb.get(f"/step{self.step}/target_region")
         try:
-            self.T = precontact_pose(self.op, region.points, self.params)
-            hover = self.T.copy()
-            hover[2, 3] += HOVER_M
             self.ctx.robot.set_gripper(0.0)
-            self.ctx.robot.move_to(hover, speed=0.8)
-            self.feedback_message = "to " + ", ".join(f"{v:.3f}" for v in self.T[:3, 3])
+            self._hover(region.points)
         except Exception as e:  # noqa: BLE001 - unreachable: fail the step with the reason
             self.error = str(e)
 
+    def _hover(self, target: np.ndarray) -> None:
+        """Plan the pre-contact pose T on the target points and go to HOVER_M above it."""
+        self.T = precontact_pose(self.op, target, self.params)
+        hover = self.T.copy()
+        hover[2, 3] += HOVER_M
+        self.ctx.robot.move_to(hover, speed=0.8)
+        self.feedback_message = "to " + ", ".join(f"{v:.3f}" for v in self.T[:3, 3])
+
+    def _descend(self) -> None:
+        self.phase = "descend"
+        self.ctx.robot.move_to(self.T, speed=0.4)  # straight down onto the pre-contact pose
+
     def _reobserve(self) -> None:
         """Fresh look from the hover pose; a moved target re-plans the pose (one recovery)."""
-        from grounding.base import GroundingError
-
         key = f"/step{self.step}/target_region"
         old: Region = self.bb.get(key)
         try:
@@ -86,14 +92,10 @@ class PreContact(py_trees.behaviour.Behaviour):
                                         "re-planned the pre-contact pose")
             self.bb.set(key, region, overwrite=True)
             self.ctx.memory[(old.object_id, None)] = (region, self.ctx.robot.sim_time)
-            self.T = precontact_pose(self.op, region.points, self.params)
-            hover = self.T.copy()
-            hover[2, 3] += HOVER_M
-            self.ctx.robot.move_to(hover, speed=0.8)
+            self._hover(region.points)
             self.phase = "hover2"
             return
-        self.phase = "descend"
-        self.ctx.robot.move_to(self.T, speed=0.4)  # straight down onto the pre-contact pose
+        self._descend()
 
     def update(self) -> Status:
         try:
@@ -101,8 +103,7 @@ class PreContact(py_trees.behaviour.Behaviour):
                 if self.phase == "hover":
                     self._reobserve()
                 elif self.phase == "hover2":
-                    self.phase = "descend"
-                    self.ctx.robot.move_to(self.T, speed=0.4)
+                    self._descend()
         except Exception as e:  # noqa: BLE001 - unreachable re-planned pose
             self.error = str(e)
         if self.error is not None:

@@ -18,32 +18,9 @@ from scipy.spatial.transform import Rotation
 
 from flow.keypoint import knife_parts, pour_lip, rim_geometry
 from skills.grasp import MAX_OPEN_M, GraspCandidate
+from skills.poses import flip, frame, rotated_about
 
 Reach = Callable[[np.ndarray], bool]
-
-
-def _frame(pos: np.ndarray, z_axis: np.ndarray, y_axis: np.ndarray) -> np.ndarray:
-    """T_world_ee from the approach (z) and closing (y) axes; y is orthogonalised against z."""
-    z = z_axis / np.linalg.norm(z_axis)
-    y = y_axis - (y_axis @ z) * z
-    y /= np.linalg.norm(y)
-    T = np.eye(4)
-    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = np.cross(y, z), y, z, pos
-    return T
-
-
-def _flip(T: np.ndarray) -> np.ndarray:
-    """The same grasp turned 180° about the approach axis (the gripper is symmetric)."""
-    return T @ np.diag([-1.0, -1.0, 1.0, 1.0])
-
-
-def rotated_about(T: np.ndarray, axis: np.ndarray, angle: float, point: np.ndarray) -> np.ndarray:
-    """T_world_ee after a world rotation of `angle` about `axis` through `point`."""
-    R = Rotation.from_rotvec(axis / np.linalg.norm(axis) * angle).as_matrix()
-    out = np.eye(4)
-    out[:3, :3] = R @ T[:3, :3]
-    out[:3, 3] = R @ (T[:3, 3] - point) + point
-    return out
 
 
 def interpolate(T0: np.ndarray, T1: np.ndarray, n: int) -> list[np.ndarray]:
@@ -81,7 +58,7 @@ def pour_grasps(cup: np.ndarray, target: np.ndarray, reachable_chain: Callable[[
         for pitch_deg in (0.0, 15.0):
             pr = np.radians(pitch_deg)
             a = Rotation.from_euler("z", yaw_deg, degrees=True).apply(a0) * np.cos(pr) + [0.0, 0.0, -np.sin(pr)]
-            for k, T in enumerate((_frame(pos, a, d), _flip(_frame(pos, a, d)))):
+            for k, T in enumerate((frame(pos, a, d), flip(frame(pos, a, d)))):
                 g = GraspCandidate(T, 2 * r, 0.0, np.radians(yaw_deg), approach=a)
                 lift, over = T.copy(), T.copy()
                 lift[2, 3] += goal[2] - lip[2]
@@ -144,7 +121,7 @@ def knife_grasps(knife: np.ndarray, reachable: Reach) -> list[GraspCandidate]:
     lat = np.cross([0.0, 0.0, 1.0], u)
     out = []
     for k, y in enumerate((lat, -lat)):
-        T = _frame(pos, np.array([0.0, 0.0, -1.0]), y)
+        T = frame(pos, np.array([0.0, 0.0, -1.0]), y)
         yaw = float(np.arctan2(T[1, 0], T[0, 0]))
         g = GraspCandidate(T, 0.022, 0.0, yaw, object_points=voxel_down(knife, 0.005))
         if reachable(T) and reachable(g.pregrasp()):

@@ -12,7 +12,7 @@ press) have only a `target` (the gripper is the tool); object-to-object ops
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable
 
 # Object-type families used in role constraints (types from CONTRACTS §1).

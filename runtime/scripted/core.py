@@ -26,6 +26,9 @@ from runtime.control import Unreachable
 from runtime.props_state import part_frame
 from runtime.shapes import link_frame
 from runtime.spec import Step
+from skills.poses import flip, frame, rotated_about
+
+rotate_about = rotated_about  # the scripted skills' name for it
 
 
 class ScriptFailure(RuntimeError):
@@ -183,26 +186,8 @@ def rot_dist(A: np.ndarray, B: np.ndarray) -> float:
     return float(Rotation.from_matrix(A[:3, :3].T @ B[:3, :3]).magnitude())
 
 
-def frame(pos, z_axis, y_axis) -> np.ndarray:
-    """TCP pose from the approach (z) and closing (y) axes; y is orthogonalised against z."""
-    z = np.asarray(z_axis, float)
-    z /= np.linalg.norm(z)
-    y = np.asarray(y_axis, float)
-    y = y - (y @ z) * z
-    y /= np.linalg.norm(y)
-    T = np.eye(4)
-    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = np.cross(y, z), y, z, pos
-    return T
-
-
 def top_down(pos, closing_yaw: float) -> np.ndarray:
     return frame(pos, (0, 0, -1), (np.cos(closing_yaw), np.sin(closing_yaw), 0))
-
-
-def flip(T: np.ndarray) -> np.ndarray:
-    """The same grasp turned 180° about the approach axis (a parallel gripper is symmetric)."""
-    F = np.diag([-1.0, -1.0, 1.0, 1.0])
-    return T @ F
 
 
 def offset(T: np.ndarray, back: float) -> np.ndarray:
@@ -215,14 +200,6 @@ def offset(T: np.ndarray, back: float) -> np.ndarray:
 def translated(T: np.ndarray, d) -> np.ndarray:
     out = T.copy()
     out[:3, 3] = T[:3, 3] + np.asarray(d, float)
-    return out
-
-
-def rotate_about(T: np.ndarray, axis, angle: float, point) -> np.ndarray:
-    R = Rotation.from_rotvec(np.asarray(axis, float) / np.linalg.norm(axis) * angle).as_matrix()
-    out = np.eye(4)
-    out[:3, :3] = R @ T[:3, :3]
-    out[:3, 3] = R @ (T[:3, 3] - np.asarray(point)) + np.asarray(point)
     return out
 
 

@@ -1,0 +1,34 @@
+"""Pose helpers shared by the affordance skills and the scripted policy (pure numpy, T_world_ee (4, 4))."""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+Z_UP = np.array([0.0, 0.0, 1.0])
+
+
+def frame(pos, z_axis, y_axis) -> np.ndarray:
+    """T_world_ee from the approach (z) and closing (y) axes; y is orthogonalised against z."""
+    z = np.asarray(z_axis, float)
+    z = z / np.linalg.norm(z)
+    y = np.asarray(y_axis, float)
+    y = y - (y @ z) * z
+    y /= np.linalg.norm(y)
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = np.cross(y, z), y, z, pos
+    return T
+
+
+def flip(T: np.ndarray) -> np.ndarray:
+    """The same grasp turned 180° about the approach axis (a parallel gripper is symmetric)."""
+    return T @ np.diag([-1.0, -1.0, 1.0, 1.0])
+
+
+def rotated_about(T: np.ndarray, axis, angle: float, point) -> np.ndarray:
+    """T_world_ee after a world rotation of `angle` (rad) about `axis` through `point`."""
+    axis, point = np.asarray(axis, float), np.asarray(point, float)
+    R = Rotation.from_rotvec(axis / np.linalg.norm(axis) * angle).as_matrix()
+    out = np.eye(4)
+    out[:3, :3] = R @ T[:3, :3]
+    out[:3, 3] = R @ (T[:3, 3] - point) + point
+    return out

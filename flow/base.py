@@ -89,8 +89,32 @@ def register_flow(name: str) -> Callable[[Callable[..., FlowPredictor]], Callabl
     return deco
 
 
+def parse_flow_spec(spec: str) -> tuple[str, dict[str, Any]]:
+    """`NAME[:key=value,...]` → (NAME, options), e.g. `diffusion:aggregate=medoid,n_samples=8`.
+    Values parse as int, then float, else stay strings; raises ValueError naming a bad item."""
+    name, sep, rest = spec.partition(":")
+    if not sep or "=" not in rest:  # a plain name (or a path with a colon and no options)
+        return spec, {}
+    opts: dict[str, Any] = {}
+    for item in filter(None, rest.split(",")):
+        key, eq, val = item.partition("=")
+        if not eq or not key.strip().isidentifier():
+            raise ValueError(f"flow option `{item}` must be key=value (in `{spec}`)")
+        for cast in (int, float, str):
+            try:
+                opts[key.strip()] = cast(val.strip())
+                break
+            except ValueError:
+                continue
+    return name, opts
+
+
 def make_flow(name: str, **kwargs: Any) -> FlowPredictor:
+    """A registered predictor by name; `name` may carry options (`diffusion:aggregate=medoid`)."""
     from flow import keypoint  # noqa: F401  (registers the baseline)
+
+    name, opts = parse_flow_spec(name)
+    kwargs = {**opts, **kwargs}
 
     if name == "diffusion" or name.endswith(".safetensors"):
         from flow.model import predictor  # noqa: F401  (registers `diffusion`; imports torch)

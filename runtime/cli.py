@@ -113,9 +113,21 @@ def build_parser() -> argparse.ArgumentParser:
 EMBODIMENTS = ("franka", "hand")
 
 
+def _flow_name(spec: str) -> str:
+    """--flow NAME[:key=value,...] → NAME; a malformed option list is bad input."""
+    from flow.base import parse_flow_spec
+
+    try:
+        return parse_flow_spec(spec)[0]
+    except ValueError as e:
+        raise BadInput(f"--flow: {e}. Write e.g. `diffusion:aggregate=medoid,n_samples=8`.") from None
+
+
 def _check_names(args: argparse.Namespace) -> None:
     for attr, known in (("grounder", GROUNDERS), ("flow", FLOWS), ("policy", _policies())):
         v = getattr(args, attr, None)
+        if attr == "flow" and v is not None:
+            v = _flow_name(v)
         if attr == "flow" and v is not None and v.endswith(".safetensors"):
             if not Path(v).is_file():
                 raise BadInput(f"--flow: checkpoint {v} does not exist.")

@@ -21,8 +21,9 @@ while :; do
     log "chunk $SEED: record $((t1 - t0)) s, build $((t2 - t1)) s, $(python3 -c "import json;print(json.load(open('$OUT/ds_$SEED/manifest.json'))['n'])") clips"
   fi
   built=$(for d in "$OUT"/ds_*/; do [ -f "$d/manifest.json" ] && echo "$d"; done | sort)  # skip builds in progress
-  "$BIN" data merge $built ${EXTRA:-} --out "$OUT/all.tmp" > "$OUT/merge.json"
-  rm -rf "$OUT/all" && mv "$OUT/all.tmp" "$OUT/all"
+  tmp="$OUT/all.tmp.$$"  # one temp per loop: several loops may merge at once
+  "$BIN" data merge $built ${EXTRA:-} --out "$tmp" > "$OUT/merge.json"
+  rm -rf "$OUT/all" && mv "$tmp" "$OUT/all"
   n=$(python3 -c "import json;print(json.load(open('$OUT/all/manifest.json'))['n'])")
   log "merged: $n clips"
   [ "$n" -ge "$TARGET" ] && { log "target $TARGET reached"; break; }

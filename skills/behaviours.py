@@ -8,6 +8,8 @@ the gripper); each behaviour declares the keys it reads and writes.
 """
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 import py_trees
 from py_trees.common import Access, Status
@@ -201,6 +203,17 @@ class PredictFlow(StepBehaviour):
             return self.fail(f"flow prediction failed: {e}")
 
 
+def slide_in_plane(waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
+    """A held drawer slides horizontally: each T_world_ee keeps T0's height and orientation and
+    only the predicted horizontal motion (the demonstrations' let-go-and-lift is not followed)."""
+    out = []
+    for W in waypoints:
+        V = T0.copy()
+        V[:2, 3] = W[:2, 3]
+        out.append(V)
+    return out
+
+
 def flow_sanity(flow: np.ndarray, rows: np.ndarray, op: str, table_z: float = -0.005) -> str | None:
     """None if the flow is plausible for `op`, else the reason."""
     if not np.all(np.isfinite(flow)):
@@ -246,14 +259,19 @@ class ExecuteFlow(StepBehaviour):
     """
 
     stall_window, stall_m, rotation_snr = 3, 0.015, 2.0
+    yaw_free_ops = ("place",)  # a placed object may turn about the vertical: the arm's reach decides
 
     def __init__(self, ctx: SkillContext, step: int, op: str, predictor: PredictFlow, ground: list[Ground],
-                 done, max_replans: int | None = None, waypoint_timeout_s: float = 4.0) -> None:
-        super().__init__("Execute flow", ctx, step, reads=("flow", "flow_rows", "T_ee0"))
+                 done, max_replans: int | None = None, waypoint_timeout_s: float = 4.0,
+                 constrain: Callable[[list[np.ndarray], np.ndarray], list[np.ndarray]] | None = None,
+                 state: dict | None = None) -> None:
+        super().__init__("Execute flow", ctx, step, reads=("flow", "flow_rows", "T_ee0", "/held", "/held_model"))
         self.op, self.predictor, self.grounders, self.done = op, predictor, ground, done
         if max_replans is None:
             max_replans = int(getattr(ctx.flow, "closed_loop_replans", 4))
         self.max_replans, self.waypoint_timeout_s = max_replans, waypoint_timeout_s
+        self.constrain = constrain  # (waypoints, T_ee0) → the waypoints a held mechanism allows
+        self.state = state if state is not None else {}  # the step's state: `blocked` for post-conditions
         self.t_waypoint = 0.0
         self.holding = SKILLS[op].holds is not None
         self.predictor_horizon = int(getattr(ctx.flow, "horizon", 4)) - 1  # waypoints per prediction
@@ -262,12 +280,40 @@ class ExecuteFlow(StepBehaviour):
         flow, rows, T0 = self.get("flow"), self.get("flow_rows"), self.get("T_ee0")
         Ts = flow_to_transforms(flow, rows, rotation_snr=self.rotation_snr)  # (T, 4, 4) world-frame motion
         self.waypoints = [Ts[t] @ T0 for t in range(1, len(Ts))]  # T_world_ee per frame
+        if self.constrain is not None:
+            self.waypoints = self.constrain(self.waypoints, T0)
         self.i = -1
+        self._free_yaw()
         steps = " → ".join("(" + ", ".join(f"{v * 100:+.1f}" for v in W[:3, 3] - T0[:3, 3]) + ")"
                            for W in self.waypoints)
         ang = np.degrees(np.arccos(np.clip((np.trace(Ts[-1][:3, :3]) - 1) / 2, -1, 1)))
         self.ctx.event(self.step, f"flow {getattr(self, 'replans', 0) + 1}: TCP offsets {steps} cm, "
                                   f"turn {ang:.0f}° (from {', '.join(f'{v:.3f}' for v in T0[:3, 3])})")
+
+    def _free_yaw(self) -> None:
+        """When the arm cannot follow the waypoints with the held object's predicted orientation (a
+        side grasp carried across the table), turn the object about the vertical through its centre,
+        ramped over the waypoints, by the smallest multiple of 20° the arm can follow."""
+        from skills.poses import Z_UP, rotated_about
+
+        r = self.ctx.robot
+        if self.op not in self.yaw_free_ops or r.reachable_chain(self.waypoints):
+            return
+        model, held = self.get("/held_model"), self.get("/held")
+
+        def centre(W: np.ndarray) -> np.ndarray:  # the held object's centre with the hand at W
+            pts = held_model_points(model, held, W)
+            return W[:3, 3] if pts is None else pts.mean(0)
+
+        n = len(self.waypoints)
+        for deg in (d * s for d in range(20, 181, 20) for s in (1, -1)):
+            turned = [rotated_about(W, Z_UP, np.radians(deg) * (k + 1) / n, centre(W))
+                      for k, W in enumerate(self.waypoints)]
+            if r.reachable_chain(turned):
+                self.waypoints = turned
+                self.ctx.event(self.step, f"waypoints out of the arm's reach: the held object turned {deg:+d}° "
+                                          "about the vertical")
+                return
 
     def initialise(self) -> None:
         self.replans = 0
@@ -293,6 +339,7 @@ class ExecuteFlow(StepBehaviour):
             blocked = r.sim_time - self.t_waypoint > self.waypoint_timeout_s
             if not r.motion_done(tol_m=0.01) and not blocked:
                 return Status.RUNNING
+            self.state["blocked"] = blocked  # the post-condition may read it (a drawer pushed to its stop)
             if blocked:  # contact stops the hand short of the waypoint: re-observe and re-plan
                 self.ctx.event(self.step, f"waypoint {self.i + 1} not reached in {self.waypoint_timeout_s:g} s")
                 self.i = len(self.waypoints) - 1

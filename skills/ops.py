@@ -14,7 +14,7 @@ import py_trees
 from grounding.base import GroundingError
 from runtime.spec import Step
 from skills.behaviours import (Check, ExecuteFlow, Ground, PredictFlow, Release, Survey, VerifyFlow,
-                               held_model_points)
+                               held_model_points, slide_in_plane)
 from skills.grasp_behaviours import ExecuteGrasp, GraspLost, PlanGrasp
 from skills.contact import PreContact
 from skills.context import SkillContext
@@ -84,6 +84,9 @@ def pickup_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Beh
     ])
 
 
+PLACE_MARGIN_M, PLACE_WALL_M = 0.01, 0.01  # place's off-centre room: the margin kept, a container's wall
+
+
 @register_factory("place")
 def place_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Behaviour:
     assert step.tool is not None
@@ -100,12 +103,15 @@ def place_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Beha
                 tool = _observe_region(ctx, step.tool).points
             except GroundingError as e:
                 return str(e)
-            from flow.keypoint import support_height
+            from flow.keypoint import footprint, support_height
 
             surface, hollow = support_height(tgt)  # a plate's top, or a bowl's floor
             gap = float(np.percentile(tool[:, 2], 3)) - surface
             dxy = float(np.linalg.norm(tool[:, :2].mean(0) - tgt[:, :2].mean(0)))
-            if dxy > xy_tol:
+            # off-centre by at most what keeps the object's footprint on the support (inside a
+            # hollow one's walls), with a margin; never stricter than `xy_tol`
+            room = footprint(tgt)[1] - footprint(tool)[1] - (PLACE_WALL_M if hollow else 0.0) - PLACE_MARGIN_M
+            if dxy > max(xy_tol, room):
                 return f"{step.tool} is {dxy * 100:.1f} cm from above {step.target}'s centre"
             if not -0.02 <= gap <= z_tol + (0.02 if hollow else 0.0):
                 where = "floor" if hollow else "top"
@@ -194,6 +200,10 @@ def _post_condition(op: str, ctx: SkillContext, step: Step, state: dict) -> Call
         d = (ctx.robot.tcp()[:3, 3] - state["T_ee0"][:3, 3]) @ (sign * _toward_robot(state["target0"]))
         if ctx.robot.gripper_width() < 0.003:
             return f"lost the {step.target} handle"
+        if sign < 0 and ctx.objects[step.target].type == "drawer":  # shut: pushed to the stop, or all the way
+            if d >= 0.9 * dist or (state.get("blocked") and d >= 0.5 * dist):
+                return None
+            return f"hand moved {d * 100:.1f} cm and still moves freely, need {90 * dist:.1f} cm or the stop"
         return None if d >= 0.8 * dist else f"hand moved {d * 100:.1f} cm, need {80 * dist:.1f} cm"
 
     def door_turned(sign: float) -> str | None:
@@ -362,8 +372,10 @@ def _generic_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.B
     predict = PredictFlow(ctx, i, step.op, step.params, _instruction(step, ctx))
     regrounds = [g for g in grounds if g is not g_target] if step.op in ("pour", "cut", "hang_on", "press") else grounds
     pre = [PreContact(ctx, i, step.op, step.params, state)] if step.op in ("push", "press") else []
+    drawer = spec.holds == "target" and ctx.objects[step.target].type == "drawer"  # a held slide
     children = [*grounds, _Record(ctx, i, step, state), *pre, predict, VerifyFlow(ctx, i, step.op, predict),
-                ExecuteFlow(ctx, i, step.op, predict, regrounds, _post_condition(step.op, ctx, step, state))]
+                ExecuteFlow(ctx, i, step.op, predict, regrounds, _post_condition(step.op, ctx, step, state),
+                            constrain=slide_in_plane if drawer else None, state=state)]
     if spec.releases or step.op == "press":
         door = step.op in ("open", "close") and is_hinged(ctx.text(step.target))
         from skills.grasp import HANDLE_OPEN_M

@@ -1,0 +1,115 @@
+"""ExecuteFlow's reach and mechanism constraints (fake robot): a placed object turned about the vertical when
+the arm cannot follow the predicted orientation, a held drawer kept in the horizontal plane; --flow options."""
+import numpy as np
+import py_trees
+import pytest
+from scipy.spatial.transform import Rotation
+
+from runtime.spec import ObjectSpec
+from skills.behaviours import ExecuteFlow
+from skills.context import SkillContext
+
+
+class YawLimitedRobot:
+    """Reaches a pose far out (x > 0.75 m) only when its TCP yaw is within `max_yaw_deg` of `yaw0_deg`."""
+
+    def __init__(self, yaw0_deg: float, max_yaw_deg: float = 15.0):
+        self.sim_time, self.yaw0, self.max_yaw = 0.0, yaw0_deg, max_yaw_deg
+        self.moves = []
+
+    def _yaw(self, T):
+        return np.degrees(np.arctan2(T[1, 0], T[0, 0]))
+
+    def reachable_chain(self, Ts):
+        return all(T[0, 3] <= 0.75 or abs((self._yaw(T) - self.yaw0 + 180) % 360 - 180) <= self.max_yaw
+                   for T in Ts)
+
+    def move_to(self, T, speed=1.0, check=True):
+        self.moves.append(T.copy())
+
+    def tcp(self):
+        return np.eye(4)
+
+    def gripper_width(self):
+        return 0.04
+
+
+def _flow(n=16, T=4):
+    """(Nq, T, 3): the held set (rows 0..n-1) carried +x by 10 cm per frame, no turn."""
+    rng = np.random.default_rng(0)
+    p0 = rng.normal(scale=0.02, size=(n, 3)) + [0.5, 0.0, 0.1]
+    return np.stack([p0 + [0.1 * t, 0, 0] for t in range(T)], axis=1).astype(np.float32)
+
+
+@pytest.fixture(autouse=True)
+def clean_blackboard():
+    py_trees.blackboard.Blackboard.clear()
+
+
+def _execute(robot):
+    objs = {"cup": ObjectSpec("cup", "cup", (0.5, 0, 0), (1, 0, 0), "red")}
+    ctx = SkillContext(robot=robot, grounder=None, flow=None, objects=objs)
+    bb = py_trees.blackboard.Client(name="test")
+    for k in ("/step0/flow", "/step0/flow_rows", "/step0/T_ee0", "/held", "/held_model"):
+        bb.register_key(key=k, access=py_trees.common.Access.WRITE)
+    T0 = np.eye(4)
+    T0[:3, 3] = [0.5, 0.0, 0.1]
+    bb.set("/step0/flow", _flow())
+    bb.set("/step0/flow_rows", np.arange(16))
+    bb.set("/step0/T_ee0", T0)
+    bb.set("/held", "cup")
+    bb.set("/held_model", ("cup", np.array([[0.03, 0.0, 0.0], [0.05, 0.0, 0.0]])))  # centre 4 cm along x_ee
+    ex = ExecuteFlow(ctx, 0, "place", predictor=None, ground=[], done=lambda: None, max_replans=0)
+    ex._load()
+    return ex
+
+
+def test_reachable_waypoints_are_kept():
+    ex = _execute(YawLimitedRobot(0.0))
+    assert [round(float(W[0, 3]), 3) for W in ex.waypoints] == [0.6, 0.7, 0.8]
+    assert all(np.allclose(W[:3, :3], np.eye(3)) for W in ex.waypoints)
+
+
+def test_unreachable_orientation_turns_the_held_object_about_its_centre():
+    ex = _execute(YawLimitedRobot(-40.0))  # the arm reaches only hands yawed ≈ −40°
+    last = ex.waypoints[-1]
+    yaw = Rotation.from_matrix(last[:3, :3]).as_euler("xyz", degrees=True)[2]
+    assert yaw == pytest.approx(-40.0)
+    # the held object's centre (4 cm along x_ee) ends where the flow put it: x = 0.8 + 0.04
+    centre = last[:3, :3] @ [0.04, 0.0, 0.0] + last[:3, 3]
+    assert centre == pytest.approx([0.84, 0.0, 0.1], abs=1e-6)
+
+
+def test_other_ops_keep_their_orientation():
+    ex = _execute(YawLimitedRobot(-40.0))
+    ex.op = "pour"
+    ex._load()
+    assert all(np.allclose(W[:3, :3], np.eye(3)) for W in ex.waypoints)
+
+
+def test_a_held_drawer_slides_in_the_horizontal_plane():
+    from skills.behaviours import slide_in_plane
+
+    T0 = np.eye(4)
+    T0[:3, 3] = [0.5, 0.0, 0.2]
+    W = np.eye(4)
+    W[:3, :3] = Rotation.from_euler("x", 20, degrees=True).as_matrix()
+    W[:3, 3] = [0.4, 0.02, 0.26]  # pulled 10 cm, lifted 6 cm and turned (the demo's let-go-and-lift)
+    (V,) = slide_in_plane([W], T0)
+    assert V[:3, 3] == pytest.approx([0.4, 0.02, 0.2])
+    assert np.allclose(V[:3, :3], np.eye(3))
+
+
+def test_flow_spec_options():
+    from flow.base import parse_flow_spec
+    from runtime.regress import parse_variant
+
+    assert parse_flow_spec("diffusion:aggregate=medoid,n_samples=8") == ("diffusion", {"aggregate": "medoid", "n_samples": 8})
+    assert parse_flow_spec("runs/a.safetensors") == ("runs/a.safetensors", {})
+    with pytest.raises(ValueError, match="key=value"):
+        parse_flow_spec("diffusion:aggregate=medoid,8")
+    base = {"policy": "affordance", "grounder": "rgbd", "flow": "keypoint", "embodiment": "franka"}
+    v = parse_variant("flow=diffusion:aggregate=medoid,n_samples=8,policy=scripted", base)
+    assert v["flow"] == "diffusion:aggregate=medoid,n_samples=8" and v["policy"] == "scripted"
+    with pytest.raises(ValueError):
+        parse_variant("grounder=rgbd,n_samples=8", base)

@@ -204,8 +204,9 @@ class PredictFlow(StepBehaviour):
 
 
 def slide_in_plane(waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
-    """A held drawer slides horizontally: each T_world_ee keeps T0's height and orientation and
-    only the predicted horizontal motion (the demonstrations' let-go-and-lift is not followed)."""
+    """Planar motion (a held drawer, a pushed object sliding on the table): each T_world_ee keeps T0's
+    height and orientation and only the predicted horizontal motion (the demonstrations' let-go-and-lift
+    at the end of a clip is not followed)."""
     out = []
     for W in waypoints:
         V = T0.copy()

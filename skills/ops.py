@@ -372,10 +372,11 @@ def _generic_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.B
     predict = PredictFlow(ctx, i, step.op, step.params, _instruction(step, ctx))
     regrounds = [g for g in grounds if g is not g_target] if step.op in ("pour", "cut", "hang_on", "press") else grounds
     pre = [PreContact(ctx, i, step.op, step.params, state)] if step.op in ("push", "press") else []
-    drawer = spec.holds == "target" and ctx.objects[step.target].type == "drawer"  # a held slide
+    # planar motion: a held drawer slides, a pushed object slides on its support (at the contact height)
+    planar = step.op == "push" or (spec.holds == "target" and ctx.objects[step.target].type == "drawer")
     children = [*grounds, _Record(ctx, i, step, state), *pre, predict, VerifyFlow(ctx, i, step.op, predict),
                 ExecuteFlow(ctx, i, step.op, predict, regrounds, _post_condition(step.op, ctx, step, state),
-                            constrain=slide_in_plane if drawer else None, state=state)]
+                            constrain=slide_in_plane if planar else None, state=state)]
     if spec.releases or step.op == "press":
         door = step.op in ("open", "close") and is_hinged(ctx.text(step.target))
         from skills.grasp import HANDLE_OPEN_M

@@ -46,18 +46,27 @@ def support_height(target: np.ndarray) -> tuple[float, bool]:
     return top, False
 
 
+def fit_circle(xy: np.ndarray) -> tuple[np.ndarray, float]:
+    """Least-squares circle through (N, 2) points (Kåsa fit) → centre (2,), radius."""
+    A = np.c_[2 * xy, np.ones(len(xy))]
+    b = (xy ** 2).sum(1)
+    sol = np.linalg.lstsq(A, b, rcond=None)[0]
+    c = sol[:2]
+    return c, float(np.sqrt(max(sol[2] + c @ c, 1e-8)))
+
+
 def rim_geometry(pts: np.ndarray) -> tuple[np.ndarray, float, float, float]:
     """An upright container's points (N, 3) → (rim centre xy (2,), radius, top z, bottom z).
 
-    The rim (top slab) is seen all round from an above camera even where the wall is one-sided,
-    so its bounding-box middle is the axis and its half extent the radius.
+    The rim (the top 12 mm slab) is fitted with a least-squares circle: its centre is the axis
+    and its radius the container's, also where the camera sees only part of the round.
     """
     top = float(np.percentile(pts[:, 2], 97))
     slab = pts[pts[:, 2] > top - 0.012]
     if len(slab) < 5:
         slab = pts
-    lo, hi = slab[:, :2].min(axis=0), slab[:, :2].max(axis=0)
-    return (lo + hi) / 2, float(np.mean(hi - lo)) / 2, top, float(pts[:, 2].min())
+    c, r = fit_circle(slab[:, :2])
+    return c, r, top, float(pts[:, 2].min())
 
 
 def footprint(pts: np.ndarray) -> tuple[np.ndarray, float]:

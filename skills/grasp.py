@@ -19,6 +19,7 @@ from typing import Callable
 
 import numpy as np
 from scipy.spatial.transform import Rotation
+from flow.keypoint import fit_circle
 
 MAX_OPEN_M = 0.08
 HANDLE_OPEN_M = 0.05  # opening around a handle bar: the back finger fits between the bar and the front
@@ -113,15 +114,6 @@ def sample_grasps(region_pts: np.ndarray, obstacles: np.ndarray, reachable: Call
         out.append(GraspCandidate(T, width, float(score), float(yaw)))
     out.sort(key=lambda g: -g.score)
     return out
-
-
-def fit_circle(xy: np.ndarray) -> tuple[np.ndarray, float]:
-    """Least-squares circle through (N, 2) points (Kåsa fit) → centre (2,), radius."""
-    A = np.c_[2 * xy, np.ones(len(xy))]
-    b = (xy ** 2).sum(1)
-    sol = np.linalg.lstsq(A, b, rcond=None)[0]
-    c = sol[:2]
-    return c, float(np.sqrt(max(sol[2] + c @ c, 1e-8)))
 
 
 def sample_rim_grasps(region_pts: np.ndarray, obstacles: np.ndarray, reachable: Callable[[np.ndarray], bool],

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from skills.grasp import fit_circle
+from flow.keypoint import fit_circle
 
 
 @dataclass

@@ -20,11 +20,14 @@ while :; do
     t2=$(date +%s)
     log "chunk $SEED: record $((t1 - t0)) s, build $((t2 - t1)) s, $(python3 -c "import json;print(json.load(open('$OUT/ds_$SEED/manifest.json'))['n'])") clips"
   fi
-  built=$(for d in "$OUT"/ds_*/; do [ -f "$d/manifest.json" ] && echo "$d"; done | sort)  # skip builds in progress
-  tmp="$OUT/all.tmp.$$"  # one temp per loop: several loops may merge at once
-  "$BIN" data merge $built ${EXTRA:-} --out "$tmp" > "$OUT/merge.json"
-  rm -rf "$OUT/all" && mv "$tmp" "$OUT/all"
-  n=$(python3 -c "import json;print(json.load(open('$OUT/all/manifest.json'))['n'])")
+  # several loops may run side by side: one merges at a time (flock), builds in progress are skipped
+  n=$(flock "$OUT/.merge.lock" bash -c '
+    OUT=$1; BIN=$2; shift 2
+    built=$(for d in "$OUT"/ds_*/; do [ -f "$d/manifest.json" ] && echo "$d"; done | sort)
+    "$BIN" data merge $built "$@" --out "$OUT/all.tmp" > "$OUT/merge.json" || exit 1
+    rm -rf "$OUT/all" && mv "$OUT/all.tmp" "$OUT/all"
+    python3 -c "import json,sys;print(json.load(open(sys.argv[1]))[\"n\"])" "$OUT/all/manifest.json"
+  ' _ "$OUT" "$BIN" ${EXTRA:-})
   log "merged: $n clips"
   [ "$n" -ge "$TARGET" ] && { log "target $TARGET reached"; break; }
   SEED=$((SEED + 1))

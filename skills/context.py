@@ -30,6 +30,20 @@ class SkillContext:
     # occludes is taken from memory (a recovery) — static targets do not move on their own.
     memory: dict[str, Any] = field(default_factory=dict)
 
+    def read(self, key: str, default: Any = None) -> Any:
+        """A blackboard key read from outside a behaviour (an op's post-condition, a check) through
+        one READ client that declares each key it is asked for, so the reads show in py-trees'
+        blackboard activity like a behaviour's."""
+        bb = self.__dict__.get("_reader")
+        if bb is None:
+            bb = self.__dict__["_reader"] = py_trees.blackboard.Client(name="post-conditions")
+        if not bb.is_registered(key):
+            bb.register_key(key=key, access=py_trees.common.Access.READ)
+        try:
+            return bb.get(key)
+        except KeyError:
+            return default
+
     def text(self, oid: str) -> str:
         """The prompt a user would use for this object: "red cup"."""
         o = self.objects[oid]

@@ -11,7 +11,6 @@ step's params. Frames: world, metres; TCP poses are T_world_ee.
 from __future__ import annotations
 
 import numpy as np
-import py_trees
 from py_trees.common import Status
 from scipy.spatial.transform import Rotation
 
@@ -22,10 +21,6 @@ from skills.context import SkillContext
 from skills.grasp_behaviours import phase_limit_s
 
 
-def _door(i: int) -> dict | None:
-    return py_trees.blackboard.Blackboard.storage.get(f"/step{i}/door")
-
-
 def door_check(ctx: SkillContext, step: Step, state: dict, sign: float) -> str | None:
     """A hinged door's opening angle, seen in the object's points about the held handle (the TCP);
     a bottom-hinged door being opened is judged against what the pull reaches (the push does the rest)."""
@@ -33,7 +28,7 @@ def door_check(ctx: SkillContext, step: Step, state: dict, sign: float) -> str |
 
     if ctx.robot.gripper_width() < 0.003:
         return f"lost the {step.target} handle"
-    door = _door(state.get("step_index"))
+    door = ctx.read(f"/step{state.get('step_index')}/door")
     if door is None:  # no hinge from the flow's first prediction: look now
         try:
             pts = ctx.grounder.ground(ctx.robot.observe(), step.target, ctx.text(step.target)).points
@@ -61,7 +56,7 @@ class PushDoorDown(StepBehaviour):
     V_LIN = 0.35  # m/s at speed 1 (runtime.control.Limits.v_lin)
 
     def __init__(self, ctx: SkillContext, step: int, object_id: str, params: dict, release: Release) -> None:
-        super().__init__("Push door down", ctx, step)
+        super().__init__("Push door down", ctx, step, reads=("door",))
         self.object_id, self.params, self.release = object_id, params, release
 
     def initialise(self) -> None:
@@ -71,7 +66,7 @@ class PushDoorDown(StepBehaviour):
         """→ None with self.waypoints (T_world_ee) planned, "" when nothing to push, else the reason."""
         from flow.articulation import BOTTOM_PULL_FRACTION, DOOR_RANGE_RAD, push_contact, push_keypoints
 
-        door = _door(self.step)
+        door = self.get("door")
         goal = float(self.params.get("fraction", 0.8))
         if door is None or door["hinge"].kind != "bottom" or goal <= BOTTOM_PULL_FRACTION:
             return ""

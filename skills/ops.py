@@ -98,7 +98,7 @@ def place_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Beha
         def check() -> str | None:
             # The support does not move during place: judge against its region as grounded
             # at the start of the step, before the arm and the held object occlude it.
-            tgt = py_trees.blackboard.Blackboard.get(f"/step{i}/target_region").points
+            tgt = ctx.read(f"/step{i}/target_region").points
             try:
                 tool = _observe_region(ctx, step.tool).points
             except GroundingError as e:
@@ -245,7 +245,7 @@ def _post_condition(op: str, ctx: SkillContext, step: Step, state: dict) -> Call
             need = float(p.get("angle_deg", 110.0)) - 20.0
             return None if tilt >= need else f"tilted {tilt:.0f}°, need ≥ {need:.0f}°"
         if op == "cut":  # the held knife's lowest point (its model from the grasp), else the TCP
-            knife = held_model_points(py_trees.blackboard.Blackboard.storage.get("/held_model"), step.tool,
+            knife = held_model_points(ctx.read("/held_model"), step.tool,
                                       ctx.robot.tcp())
             z = float(ctx.robot.tcp()[2, 3] if knife is None else knife[:, 2].min())
             need = state["target_bottom"] + 0.012
@@ -253,7 +253,7 @@ def _post_condition(op: str, ctx: SkillContext, step: Step, state: dict) -> Call
         if op == "hang_on":  # the ring's hole at its rest on the peg (the held model at the TCP); hung: the Check
             from skills.hang_geometry import mug_handle, peg_geometry, rest_point
 
-            mug = held_model_points(py_trees.blackboard.Blackboard.storage.get("/held_model"), step.tool,
+            mug = held_model_points(ctx.read("/held_model"), step.tool,
                                     ctx.robot.tcp())
             if mug is None or "target_points" not in state:
                 return None

@@ -203,18 +203,6 @@ class PredictFlow(StepBehaviour):
             return self.fail(f"flow prediction failed: {e}")
 
 
-def slide_in_plane(waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
-    """Planar motion (a held drawer, a pushed object sliding on the table): each T_world_ee keeps T0's
-    height and orientation and only the predicted horizontal motion (the demonstrations' let-go-and-lift
-    at the end of a clip is not followed)."""
-    out = []
-    for W in waypoints:
-        V = T0.copy()
-        V[:2, 3] = W[:2, 3]
-        out.append(V)
-    return out
-
-
 def flow_sanity(flow: np.ndarray, rows: np.ndarray, op: str, table_z: float = -0.005) -> str | None:
     """None if the flow is plausible for `op`, else the reason."""
     if not np.all(np.isfinite(flow)):
@@ -287,7 +275,8 @@ class ExecuteFlow(StepBehaviour):
         self._free_yaw()
         steps = " → ".join("(" + ", ".join(f"{v * 100:+.1f}" for v in W[:3, 3] - T0[:3, 3]) + ")"
                            for W in self.waypoints)
-        ang = np.degrees(np.arccos(np.clip((np.trace(Ts[-1][:3, :3]) - 1) / 2, -1, 1)))
+        R = self.waypoints[-1][:3, :3] @ T0[:3, :3].T  # the hand's turn over the horizon, as executed
+        ang = np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1)))
         self.ctx.event(self.step, f"flow {getattr(self, 'replans', 0) + 1}: TCP offsets {steps} cm, "
                                   f"turn {ang:.0f}° (from {', '.join(f'{v:.3f}' for v in T0[:3, 3])})")
 
@@ -324,9 +313,10 @@ class ExecuteFlow(StepBehaviour):
     def _next(self) -> None:
         self.i += 1
         self.t_waypoint = self.ctx.robot.sim_time
-        # on a door arc (keypoint frames past the horizon) only each prediction's first via point is checked,
+        # on a door arc (keypoint frames past the horizon, or a learned flow turned about the hinge) only each prediction's first via point is checked,
         # the rest are tracked as well as the arm can, the grasp taking up small errors
-        arc = self.op in ("open", "close") and len(self.waypoints) > self.predictor_horizon
+        arc = self.op in ("open", "close") and (len(self.waypoints) > self.predictor_horizon
+                                                 or getattr(self.constrain, "is_arc", False))
         self.ctx.robot.move_to(self.waypoints[self.i], speed=0.6, check=not (arc and self.i > 0))
 
     def update(self) -> Status:

@@ -14,7 +14,8 @@ import py_trees
 from grounding.base import GroundingError
 from runtime.spec import Step
 from skills.behaviours import (Check, ExecuteFlow, Ground, PredictFlow, Release, Survey, VerifyFlow,
-                               held_model_points, slide_in_plane)
+                               held_model_points)
+from skills.constraints import door_arc, slide_in_plane
 from skills.grasp_behaviours import ExecuteGrasp, GraspLost, PlanGrasp
 from skills.contact import PreContact
 from skills.context import SkillContext
@@ -374,9 +375,14 @@ def _generic_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.B
     pre = [PreContact(ctx, i, step.op, step.params, state)] if step.op in ("push", "press") else []
     # planar motion: a held drawer slides, a pushed object slides on its support (at the contact height)
     planar = step.op == "push" or (spec.holds == "target" and ctx.objects[step.target].type == "drawer")
+    hinged = step.op in ("open", "close") and is_hinged(ctx.text(step.target))  # a held door: its arc
+    from flow.articulation import MAX_TURN_RAD
+
+    constrain = slide_in_plane if planar else \
+        door_arc(lambda: ctx.read(f"/step{i}/door"), MAX_TURN_RAD) if hinged else None
     children = [*grounds, _Record(ctx, i, step, state), *pre, predict, VerifyFlow(ctx, i, step.op, predict),
                 ExecuteFlow(ctx, i, step.op, predict, regrounds, _post_condition(step.op, ctx, step, state),
-                            constrain=slide_in_plane if planar else None, state=state)]
+                            constrain=constrain, state=state)]
     if spec.releases or step.op == "press":
         door = step.op in ("open", "close") and is_hinged(ctx.text(step.target))
         from skills.grasp import HANDLE_OPEN_M

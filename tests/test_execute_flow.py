@@ -88,7 +88,7 @@ def test_other_ops_keep_their_orientation():
 
 
 def test_a_held_drawer_slides_in_the_horizontal_plane():
-    from skills.behaviours import slide_in_plane
+    from skills.constraints import slide_in_plane
 
     T0 = np.eye(4)
     T0[:3, 3] = [0.5, 0.0, 0.2]
@@ -113,3 +113,21 @@ def test_flow_spec_options():
     assert v["flow"] == "diffusion:aggregate=medoid,n_samples=8" and v["policy"] == "scripted"
     with pytest.raises(ValueError):
         parse_variant("grounder=rgbd,n_samples=8", base)
+
+
+def test_a_held_door_turns_about_its_hinge():
+    from skills.constraints import about_hinge
+
+    T0 = np.eye(4)
+    T0[:3, 3] = [0.5, 0.0, 0.2]  # the handle, 30 cm from a vertical hinge at y = 0.3
+    point, axis = np.array([0.5, 0.3, 0.0]), np.array([0.0, 0.0, 1.0])
+    W = np.eye(4)
+    W[:3, 3] = [0.42, 0.0, 0.25]  # the learned flow pulls straight back and up
+    (V,) = about_hinge([W], T0, point, axis, np.radians(35))
+    phi = np.arctan2(-0.3 * 0.08, 0.3 * 0.3)  # signed angle about z from (0, -0.3) to (-0.08, -0.3)
+    c, s_ = np.cos(phi), np.sin(phi)
+    assert V[:2, 3] == pytest.approx(point[:2] + np.array([[c, -s_], [s_, c]]) @ [0.0, -0.3])  # on the arc
+    assert V[2, 3] == pytest.approx(0.2)  # the height along the hinge is kept
+    assert Rotation.from_matrix(V[:3, :3]).as_euler("xyz")[2] == pytest.approx(phi)  # the hand turns with the door
+    (C,) = about_hinge([W], T0, point, axis, np.radians(5))  # capped turn
+    assert abs(Rotation.from_matrix(C[:3, :3]).as_euler("xyz")[2]) == pytest.approx(np.radians(5))

@@ -1,0 +1,60 @@
+"""What a held mechanism or a support lets the hand do with a prediction's waypoints.
+
+Each constraint maps the waypoints an ExecuteFlow derived from a flow prediction (T_world_ee per
+frame) and the pose the prediction started from (`T0`, T_world_ee) to the waypoints the situation
+allows; the flow still decides where the hand goes along the allowed motion.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from skills.poses import rotated_about
+
+Constraint = Callable[[list[np.ndarray], np.ndarray], list[np.ndarray]]
+
+
+def slide_in_plane(waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
+    """Planar motion (a held drawer, a pushed object sliding on the table): each T_world_ee keeps T0's
+    height and orientation and only the predicted horizontal motion (the demonstrations' let-go-and-lift
+    at the end of a clip is not followed)."""
+    out = []
+    for W in waypoints:
+        V = T0.copy()
+        V[:2, 3] = W[:2, 3]
+        out.append(V)
+    return out
+
+
+def about_hinge(waypoints: list[np.ndarray], T0: np.ndarray, point: np.ndarray, axis: np.ndarray,
+                max_turn_rad: float) -> list[np.ndarray]:
+    """A held door turns about its hinge line (`point`, unit `axis`): each waypoint becomes T0 turned
+    about the line by the signed angle, about the axis, from T0's position to the waypoint's
+    (both seen perpendicular to the axis), at most `max_turn_rad` either way."""
+    def perp(v: np.ndarray) -> np.ndarray:
+        return v - (v @ axis) * axis
+
+    r0 = perp(T0[:3, 3] - point)
+    if np.linalg.norm(r0) < 0.02:  # the hand on the hinge line: no arc to follow
+        return waypoints
+    out = []
+    for W in waypoints:
+        rk = perp(W[:3, 3] - point)
+        phi = float(np.arctan2(axis @ np.cross(r0, rk), r0 @ rk)) if np.linalg.norm(rk) > 1e-6 else 0.0
+        out.append(rotated_about(T0, axis, float(np.clip(phi, -max_turn_rad, max_turn_rad)), point))
+    return out
+
+
+def door_arc(read_door: Callable[[], dict | None], max_turn_rad: float) -> Constraint:
+    """`about_hinge` with the hinge the step estimated from the grounded door (`read_door()` → the
+    step's door state, or None when none was seen: the waypoints are kept)."""
+    def constrain(waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
+        door = read_door()
+        if door is None:
+            return waypoints
+        h = door["hinge"]
+        return about_hinge(waypoints, T0, np.asarray(h.point, float), np.asarray(h.axis, float), max_turn_rad)
+
+    constrain.is_arc = True  # type: ignore[attr-defined]  # ExecuteFlow IK-checks only an arc's first via point
+    return constrain

@@ -2,7 +2,8 @@
 # Grow the flow training set chunk by chunk: record → build → merge, until the
 # merged set has TARGET clips or the file STOP exists. Every chunk is a complete
 # dataset of its own, so the merged set (OUT/all) is usable at any time.
-#   nice -n 19 bash scripts/grow_dataset.sh data/grow 20000 [first_seed] [jobs]
+#   [EXTRA="data/dataset ..."] nice -n 5 bash scripts/grow_dataset.sh data/grow 20000 [first_seed] [jobs]
+# EXTRA: other built datasets merged in (and counted toward TARGET).
 set -euo pipefail
 OUT=${1:-data/grow}; TARGET=${2:-20000}; SEED=${3:-200}; JOBS=${4:-1}
 PER_OP=${PER_OP:-2}; VIEWS=${VIEWS:-3}; W=${W:-256}; H=${H:-192}

@@ -109,6 +109,21 @@ def parse_flow_spec(spec: str) -> tuple[str, dict[str, Any]]:
     return name, opts
 
 
+def flow_option_names(name: str) -> list[str]:
+    """The keyword options the predictor `name` (or a checkpoint path) accepts after a colon."""
+    import inspect
+
+    from flow import keypoint  # noqa: F401  (registers the baseline)
+
+    if name == "diffusion" or name.endswith(".safetensors"):
+        from flow.model import predictor  # noqa: F401  (registers `diffusion`; imports torch)
+        name = "diffusion"
+    if name not in FLOWS:
+        return []
+    params = inspect.signature(FLOWS[name]).parameters.values()
+    return [p.name for p in params if p.kind == p.KEYWORD_ONLY or (p.default is not p.empty and p.name != "self")]
+
+
 def make_flow(name: str, **kwargs: Any) -> FlowPredictor:
     """A registered predictor by name; `name` may carry options (`diffusion:aggregate=medoid`)."""
     from flow import keypoint  # noqa: F401  (registers the baseline)

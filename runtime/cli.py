@@ -118,9 +118,18 @@ def _flow_name(spec: str) -> str:
     from flow.base import parse_flow_spec
 
     try:
-        return parse_flow_spec(spec)[0]
+        name, opts = parse_flow_spec(spec)
     except ValueError as e:
         raise BadInput(f"--flow: {e}. Write e.g. `diffusion:aggregate=medoid,n_samples=8`.") from None
+    if opts:
+        from flow.base import flow_option_names
+
+        known = flow_option_names(name)
+        bad = [k for k in opts if k not in known]
+        if bad:
+            raise BadInput(f"--flow: `{name}` has no option {', '.join(f'`{k}`' for k in bad)}; "
+                           f"its options: {', '.join(known) or 'none'}.")
+    return name
 
 
 def _check_names(args: argparse.Namespace) -> None:

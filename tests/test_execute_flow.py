@@ -131,3 +131,11 @@ def test_a_held_door_turns_about_its_hinge():
     assert Rotation.from_matrix(V[:3, :3]).as_euler("xyz")[2] == pytest.approx(phi)  # the hand turns with the door
     (C,) = about_hinge([W], T0, point, axis, np.radians(5))  # capped turn
     assert abs(Rotation.from_matrix(C[:3, :3]).as_euler("xyz")[2]) == pytest.approx(np.radians(5))
+
+
+def test_unknown_flow_option_is_bad_input():
+    from runtime.cli import BadInput, _flow_name
+
+    assert _flow_name("keypoint:carry_clearance_m=0.07") == "keypoint"
+    with pytest.raises(BadInput, match="no option `foo`"):
+        _flow_name("keypoint:foo=1")

@@ -109,15 +109,21 @@ def parse_flow_spec(spec: str) -> tuple[str, dict[str, Any]]:
     return name, opts
 
 
-def flow_option_names(name: str) -> list[str]:
-    """The keyword options the predictor `name` (or a checkpoint path) accepts after a colon."""
-    import inspect
-
+def _registered(name: str) -> str:
+    """Import the module that registers `name` → its key in FLOWS (a checkpoint path → `diffusion`)."""
     from flow import keypoint  # noqa: F401  (registers the baseline)
 
     if name == "diffusion" or name.endswith(".safetensors"):
         from flow.model import predictor  # noqa: F401  (registers `diffusion`; imports torch)
-        name = "diffusion"
+        return "diffusion"
+    return name
+
+
+def flow_option_names(name: str) -> list[str]:
+    """The keyword options the predictor `name` (or a checkpoint path) accepts after a colon."""
+    import inspect
+
+    name = _registered(name)
     if name not in FLOWS:
         return []
     params = inspect.signature(FLOWS[name]).parameters.values()
@@ -126,15 +132,11 @@ def flow_option_names(name: str) -> list[str]:
 
 def make_flow(name: str, **kwargs: Any) -> FlowPredictor:
     """A registered predictor by name; `name` may carry options (`diffusion:aggregate=medoid`)."""
-    from flow import keypoint  # noqa: F401  (registers the baseline)
-
     name, opts = parse_flow_spec(name)
     kwargs = {**opts, **kwargs}
-
-    if name == "diffusion" or name.endswith(".safetensors"):
-        from flow.model import predictor  # noqa: F401  (registers `diffusion`; imports torch)
+    key = _registered(name)
     if name.endswith(".safetensors"):  # --flow path/to/checkpoint.safetensors
-        return FLOWS["diffusion"](checkpoint=name, **kwargs)
+        return FLOWS[key](checkpoint=name, **kwargs)
     if name == "diffusion" and "checkpoint" not in kwargs and "net" not in kwargs:
         kwargs["checkpoint"] = str(SHIPPED_CHECKPOINT)
     if name not in FLOWS:

@@ -34,15 +34,14 @@ def collect(paths: Sequence[str]) -> list[Path]:
 
 def parse_variant(text: str, base: dict[str, str]) -> dict[str, str]:
     """`flow=keypoint,policy=scripted` → the base options with those keys replaced."""
-    out, current, last = dict(base), None, None
+    out, last = dict(base), None
     for part in text.split(","):
         key, sep, value = part.partition("=")
         key = key.strip()
         if sep and key in CONFIG_KEYS and value.strip():
-            out[key] = current = value.strip()
-            last = key
-        elif current is not None and last == "flow" and sep:  # a flow option: flow=diffusion:a=1,b=2
-            out["flow"] = current = f"{current},{part.strip()}"
+            out[key], last = value.strip(), key
+        elif last == "flow" and sep:  # a flow option: flow=diffusion:a=1,b=2
+            out["flow"] += f",{part.strip()}"
         else:
             raise ValueError(f"--also `{text}`: expected KEY=VALUE[,KEY=VALUE] with KEY one of "
                              f"{', '.join(CONFIG_KEYS)}, e.g. `--also flow=keypoint`")

@@ -8,14 +8,13 @@ the gripper); each behaviour declares the keys it reads and writes.
 """
 from __future__ import annotations
 
-from typing import Callable
-
 import numpy as np
 import py_trees
 from py_trees.common import Access, Status
 
 from flow.base import SCENE_RADIUS_M, FlowQuery
 from grounding.base import GroundingError, Region
+from skills.constraints import Constraint
 from skills.context import SkillContext
 from skills.kabsch import flow_to_transforms
 from skills.registry import SKILLS
@@ -252,7 +251,7 @@ class ExecuteFlow(StepBehaviour):
 
     def __init__(self, ctx: SkillContext, step: int, op: str, predictor: PredictFlow, ground: list[Ground],
                  done, max_replans: int | None = None, waypoint_timeout_s: float = 4.0,
-                 constrain: Callable[[list[np.ndarray], np.ndarray], list[np.ndarray]] | None = None,
+                 constrain: Constraint | None = None,
                  state: dict | None = None) -> None:
         super().__init__("Execute flow", ctx, step, reads=("flow", "flow_rows", "T_ee0", "/held", "/held_model"))
         self.op, self.predictor, self.grounders, self.done = op, predictor, ground, done
@@ -313,8 +312,9 @@ class ExecuteFlow(StepBehaviour):
     def _next(self) -> None:
         self.i += 1
         self.t_waypoint = self.ctx.robot.sim_time
-        # on a door arc (keypoint frames past the horizon, or a learned flow turned about the hinge) only each prediction's first via point is checked,
-        # the rest are tracked as well as the arm can, the grasp taking up small errors
+        # on a door arc (keypoint frames past the horizon, or a learned flow turned about the hinge) only
+        # each prediction's first via point is checked; the rest are tracked as well as the arm can, the
+        # grasp taking up small errors
         arc = self.op in ("open", "close") and (len(self.waypoints) > self.predictor_horizon
                                                  or getattr(self.constrain, "is_arc", False))
         self.ctx.robot.move_to(self.waypoints[self.i], speed=0.6, check=not (arc and self.i > 0))

@@ -6,6 +6,7 @@ allows; the flow still decides where the hand goes along the allowed motion.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -46,15 +47,18 @@ def about_hinge(waypoints: list[np.ndarray], T0: np.ndarray, point: np.ndarray, 
     return out
 
 
-def door_arc(read_door: Callable[[], dict | None], max_turn_rad: float) -> Constraint:
+@dataclass(frozen=True)
+class DoorArc:
     """`about_hinge` with the hinge the step estimated from the grounded door (`read_door()` → the
     step's door state, or None when none was seen: the waypoints are kept)."""
-    def constrain(waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
-        door = read_door()
+
+    read_door: Callable[[], dict | None]
+    max_turn_rad: float
+    is_arc = True  # ExecuteFlow IK-checks only an arc's first via point
+
+    def __call__(self, waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
+        door = self.read_door()
         if door is None:
             return waypoints
         h = door["hinge"]
-        return about_hinge(waypoints, T0, np.asarray(h.point, float), np.asarray(h.axis, float), max_turn_rad)
-
-    constrain.is_arc = True  # type: ignore[attr-defined]  # ExecuteFlow IK-checks only an arc's first via point
-    return constrain
+        return about_hinge(waypoints, T0, np.asarray(h.point, float), np.asarray(h.axis, float), self.max_turn_rad)

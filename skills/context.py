@@ -29,14 +29,15 @@ class SkillContext:
     # object id → (Region, sim time) of its last successful grounding: a target the arm now
     # occludes is taken from memory (a recovery) — static targets do not move on their own.
     memory: dict[str, Any] = field(default_factory=dict)
+    _reader: Any = field(default=None, init=False, repr=False)  # read()'s blackboard client, made on first use
 
     def read(self, key: str, default: Any = None) -> Any:
         """A blackboard key read from outside a behaviour (an op's post-condition, a check) through
         one READ client that declares each key it is asked for, so the reads show in py-trees'
         blackboard activity like a behaviour's."""
-        bb = self.__dict__.get("_reader")
-        if bb is None:
-            bb = self.__dict__["_reader"] = py_trees.blackboard.Client(name="post-conditions")
+        if self._reader is None:
+            self._reader = py_trees.blackboard.Client(name="post-conditions")
+        bb = self._reader
         if not bb.is_registered(key):
             bb.register_key(key=key, access=py_trees.common.Access.READ)
         try:

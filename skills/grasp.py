@@ -19,6 +19,7 @@ from typing import Callable
 
 import numpy as np
 from scipy.spatial.transform import Rotation
+
 from flow.keypoint import fit_circle
 
 MAX_OPEN_M = 0.08

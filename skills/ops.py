@@ -15,7 +15,7 @@ from grounding.base import GroundingError
 from runtime.spec import Step
 from skills.behaviours import (Check, ExecuteFlow, Ground, PredictFlow, Release, Survey, VerifyFlow,
                                held_model_points)
-from skills.constraints import door_arc, slide_in_plane
+from skills.constraints import DoorArc, slide_in_plane
 from skills.grasp_behaviours import ExecuteGrasp, GraspLost, PlanGrasp
 from skills.contact import PreContact
 from skills.context import SkillContext
@@ -246,16 +246,14 @@ def _post_condition(op: str, ctx: SkillContext, step: Step, state: dict) -> Call
             need = float(p.get("angle_deg", 110.0)) - 20.0
             return None if tilt >= need else f"tilted {tilt:.0f}°, need ≥ {need:.0f}°"
         if op == "cut":  # the held knife's lowest point (its model from the grasp), else the TCP
-            knife = held_model_points(ctx.read("/held_model"), step.tool,
-                                      ctx.robot.tcp())
+            knife = held_model_points(ctx.read("/held_model"), step.tool, ctx.robot.tcp())
             z = float(ctx.robot.tcp()[2, 3] if knife is None else knife[:, 2].min())
             need = state["target_bottom"] + 0.012
             return None if z <= need else f"blade at {z:.3f} m, need ≤ {need:.3f} m"
         if op == "hang_on":  # the ring's hole at its rest on the peg (the held model at the TCP); hung: the Check
             from skills.hang_geometry import mug_handle, peg_geometry, rest_point
 
-            mug = held_model_points(ctx.read("/held_model"), step.tool,
-                                    ctx.robot.tcp())
+            mug = held_model_points(ctx.read("/held_model"), step.tool, ctx.robot.tcp())
             if mug is None or "target_points" not in state:
                 return None
             H = mug_handle(mug)
@@ -379,12 +377,12 @@ def _generic_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.B
     from flow.articulation import MAX_TURN_RAD
 
     constrain = slide_in_plane if planar else \
-        door_arc(lambda: ctx.read(f"/step{i}/door"), MAX_TURN_RAD) if hinged else None
+        DoorArc(lambda: ctx.read(f"/step{i}/door"), MAX_TURN_RAD) if hinged else None
     children = [*grounds, _Record(ctx, i, step, state), *pre, predict, VerifyFlow(ctx, i, step.op, predict),
                 ExecuteFlow(ctx, i, step.op, predict, regrounds, _post_condition(step.op, ctx, step, state),
                             constrain=constrain, state=state)]
     if spec.releases or step.op == "press":
-        door = step.op in ("open", "close") and is_hinged(ctx.text(step.target))
+        door = hinged
         from skills.grasp import HANDLE_OPEN_M
 
         # after a press the hand sits low in the camera's view of the scene (it hid a drawer's handle

@@ -82,6 +82,21 @@ def parse_prompt(text: str) -> tuple[str | None, str | None]:
     return ("gray" if color == "grey" else color), type_
 
 
+def support_plane(pts: np.ndarray) -> tuple[np.ndarray, float]:
+    """The dominant plane of world points (N, 3) by open3d RANSAC: unit normal n (z up), offset d0
+    (n · p + d0 = 0). Same points → same plane, bit for bit."""
+    import open3d as o3d
+
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts.astype(np.float64)))
+    o3d.utility.random.seed(0)  # open3d's RANSAC / down-sampling draw from a time-seeded RNG otherwise
+    sub = pc.random_down_sample(min(1.0, 6000 / len(pts)))
+    # probability=1: run all iterations. Below 1 the parallel RANSAC stops early at a
+    # thread-timing-dependent hypothesis and the plane (hence the region) varies run to run.
+    plane, _ = sub.segment_plane(distance_threshold=0.004, ransac_n=3, num_iterations=150, probability=1.0)
+    n, d0 = np.asarray(plane[:3]), float(plane[3])
+    return (-n, -d0) if n[2] < 0 else (n, d0)
+
+
 @register_grounder("rgbd")
 class RGBDGrounder(Grounder):
     name = "rgbd"
@@ -103,13 +118,7 @@ class RGBDGrounder(Grounder):
         pix = np.flatnonzero(valid.ravel())  # pixel index of each point
         if len(pts) < 100:
             raise GroundingError("the depth image is (nearly) empty")
-        pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts.astype(np.float64)))
-        o3d.utility.random.seed(0)  # open3d's RANSAC / down-sampling draw from a time-seeded RNG otherwise
-        sub = pc.random_down_sample(min(1.0, 6000 / len(pts)))
-        plane, inliers = sub.segment_plane(distance_threshold=0.004, ransac_n=3, num_iterations=150)
-        n, d0 = np.asarray(plane[:3]), float(plane[3])
-        if n[2] < 0:
-            n, d0 = -n, -d0
+        n, d0 = support_plane(pts)
         height = pts @ n + d0  # (N,) signed distance above the support plane
         keep = height > self.above
         pts, rgb, pix, height = pts[keep], rgb[keep], pix[keep], height[keep]

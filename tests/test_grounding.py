@@ -78,3 +78,17 @@ def test_rgbd_grounding_is_deterministic(scene):
     for _ in range(3):
         b = g.ground(obs, "plate", "white plate")
         assert np.array_equal(a.mask, b.mask)
+
+
+def test_support_plane_is_bit_identical():
+    """A head-camera frame from close_drawer (seed 1, the arm over the drawer, 67k points) on which
+    open3d's parallel RANSAC, left to stop early, returned one of two planes depending on thread
+    timing (in 1 of 30 to 1 of 4 calls) — the learned runs then differed run to run (issue 6)."""
+    from grounding.rgbd import support_plane
+    from tests.conftest import ROOT
+
+    pts = np.load(ROOT / "tests/fixtures/arm_over_drawer_points.npz")["points"].astype(np.float64)
+    planes = {tuple(np.r_[n, d0]) for n, d0 in (support_plane(pts) for _ in range(200))}
+    assert len(planes) == 1
+    (plane,) = planes
+    assert plane[2] > 0.99  # the table, normal up

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -51,6 +52,10 @@ class ModelConfig:
     text_path: str = ""  # local weights for "clip"
     fusion: str = "late"  # "late" (paper) | "early" (ablation)
     d_cond: int = 128
+    # Each query's offset from the centroid of its own role's queries (q - mean(Q_tool) for tool rows),
+    # Fourier-embedded and added to C through a zero-initialised linear layer: the lever arm a rigid
+    # turn needs (Δq_i = t + ω × (q_i - c)). Off in checkpoints before stage 5; zero-init → warm start.
+    role_offset: bool = False
     # transformer denoiser
     d_model: int = 64
     n_heads: int = 2
@@ -169,6 +174,13 @@ class TrainConfig:
     device: str = "auto"  # "auto" | "cpu" | "cuda"
     num_workers: int = 0
     op_balance: float = 0.0  # sampling weight ∝ (clips of the op)^-op_balance: 0 uniform over clips, 1 over ops
+    # sampling weight × (1 + turn_balance · min(turn, 60°) / 30°), turn = the tool queries' rigid rotation
+    # over the clip (Kabsch, first → last frame): clips that tilt / turn the tool drawn more often
+    turn_balance: float = 0.0
+    # clips left out of training: a regular expression matched (re.search) against "<op>:<episode>",
+    # e.g. "^press:.*_ego" drops the head-camera press clips (their hand proxy sits on the back of the
+    # hand, ≈ 5 cm above the button, benchmarks/data/proxy_contact.py). "" keeps every clip.
+    drop_clips: str = ""
 
     def __post_init__(self) -> None:
         for name in ("steps", "batch_size", "n_scene", "n_query", "log_every"):
@@ -178,6 +190,11 @@ class TrainConfig:
             _nonneg(name, getattr(self, name))
         _check(self.device in ("auto", "cpu", "cuda"), f"`device` must be 'auto', 'cpu' or 'cuda', got {self.device!r}")
         _check(0.0 <= self.op_balance <= 1.0, f"`op_balance` must be in [0, 1], got {self.op_balance}")
+        _nonneg("turn_balance", self.turn_balance)
+        try:
+            re.compile(self.drop_clips)
+        except re.error as e:
+            raise ValueError(f"`drop_clips` must be a regular expression, got {self.drop_clips!r} ({e})") from None
 
 
 @dataclass

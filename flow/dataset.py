@@ -88,6 +88,16 @@ def split_by_instance(samples: Sequence[Sample], val: float = 0.1, test: float =
     return out
 
 
+def tool_turn_deg(tool_flow: np.ndarray) -> float:
+    """tool_flow (Nt, T, 3) → degrees of the rigid rotation (Kabsch) taking frame 0 to frame T-1."""
+    from flow.data.lift import kabsch
+
+    if len(tool_flow) < 3:
+        return 0.0
+    R, _ = kabsch(tool_flow[:, 0].astype(np.float64), tool_flow[:, -1].astype(np.float64))
+    return float(np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1.0, 1.0))))
+
+
 class FlowDataset(Dataset):
     """Reads a `write_dataset` directory; item i of a split → sample dict (numpy)."""
 
@@ -111,11 +121,38 @@ class FlowDataset(Dataset):
 
     def ops(self) -> list[str]:
         """The op of every item of this split (reads only the shards' `op` column)."""
+        return self.column("op")
+
+    def column(self, key: str) -> list[str]:
+        """A string column (`op`, `episode`, `text`, `object_instance`) of every item of this split."""
         cols = {}
         for si, name in enumerate(self.manifest["shards"]):
             with np.load(os.path.join(self.root, name)) as z:
-                cols[si] = [str(o) for o in z["op"]]
+                cols[si] = [str(o) for o in z[key]]
         return [cols[si][r] for si, r in (self._index[i] for i in self.indices)]
+
+    def subset(self, keep: Sequence[bool]) -> "FlowDataset":
+        """The items of this split where `keep` is true (shares the shard cache)."""
+        if len(keep) != len(self.indices):
+            raise ValueError(f"`keep` must have one entry per item ({len(self.indices)}), got {len(keep)}")
+        out = object.__new__(FlowDataset)
+        out.__dict__.update(self.__dict__)
+        out.indices = [i for i, k in zip(self.indices, keep) if k]
+        return out
+
+    def tool_turns(self) -> np.ndarray:
+        """(N,) degrees: the tool queries' rigid turn over each clip of this split (`tool_turn_deg`),
+        read from the shards' flow / tool columns only."""
+        per: dict[int, np.ndarray] = {}
+        for si, name in enumerate(self.manifest["shards"]):
+            with np.load(os.path.join(self.root, name)) as z:
+                fl, to, go = z["flow"], z["tool_off"], z["target_off"]
+                rows = []
+                for r in range(len(to) - 1):
+                    qo, nt = to[r] + go[r], to[r + 1] - to[r]
+                    rows.append(tool_turn_deg(fl[qo:qo + nt]))
+                per[si] = np.asarray(rows)
+        return np.array([per[si][r] for si, r in (self._index[i] for i in self.indices)])
 
     def _shard(self, si: int) -> dict[str, np.ndarray]:
         if si not in self._cache:

@@ -4,6 +4,7 @@ Single process:   python -m flow.train --config small --data DIR --out runs/flow
 Data-parallel:    torchrun --nproc_per_node 2 -m flow.train --config default --data DIR --out CKPT
                   (DDP; gloo on CPU, nccl on GPU; DistributedSampler; rank 0 writes checkpoints)
 Resume:           --resume CKPT  (a `.resume.safetensors` also restores AdamW state)
+Warm start:       --init CKPT    (weights only; modules the config adds keep their (zero) init)
 `--data synthetic:N` trains on `make_synthetic(N)` (quick checks).
 """
 from __future__ import annotations
@@ -12,10 +13,12 @@ import argparse
 import json
 import math
 import os
+import re
 import sys
 import time
 from typing import Any, Callable, Sequence
 
+import numpy as np
 import torch
 import torch.distributed as dist
 from torch.utils.data import DataLoader, DistributedSampler, RandomSampler, WeightedRandomSampler
@@ -61,6 +64,37 @@ def op_weights(samples: Any, balance: float) -> torch.Tensor:
     return torch.tensor([counts[o] ** -balance for o in ops], dtype=torch.double)
 
 
+def drop_clips(samples: Any, pattern: str) -> tuple[Any, int]:
+    """Samples whose "<op>:<episode>" does not match `pattern` (re.search), and how many were left out."""
+    rx = re.compile(pattern)
+    if hasattr(samples, "column"):
+        keep = [not rx.search(f"{o}:{e}") for o, e in zip(samples.column("op"), samples.column("episode"))]
+        return samples.subset(keep), keep.count(False)
+    kept = [s for s in samples if not rx.search(f"{s['op']}:{s.get('episode', '')}")]
+    return kept, len(samples) - len(kept)
+
+
+def turn_weights(samples: Any, balance: float) -> torch.Tensor:
+    """(N,) sampling weight factors 1 + balance · min(turn, 60°) / 30° (turn: `tool_turn_deg`)."""
+    from flow.dataset import tool_turn_deg
+
+    if hasattr(samples, "tool_turns"):
+        turns = samples.tool_turns()
+    else:
+        turns = [tool_turn_deg(np.asarray(s["flow"])[: len(s["tool"])]) for s in samples]
+    return torch.tensor([1.0 + balance * min(float(t), 60.0) / 30.0 for t in turns], dtype=torch.double)
+
+
+def warm_start(net: torch.nn.Module, path: str) -> list[str]:
+    """Load a checkpoint's weights into `net`, which may have more modules (→ their names, kept as
+    initialised); a weight `net` lacks, or one of another shape, is an error."""
+    inet, _, _ = load_checkpoint(path)
+    missing, unexpected = net.load_state_dict(inet.state_dict(), strict=False)
+    if unexpected:
+        raise ValueError(f"--init {path}: weights the model does not have: {', '.join(unexpected)}")
+    return list(missing)
+
+
 def resume_path(out: str) -> str:
     return (out[: -len(".safetensors")] if out.endswith(".safetensors") else out) + ".resume.safetensors"
 
@@ -89,7 +123,7 @@ def optimizer_step(opt: torch.optim.Optimizer, loss: torch.Tensor, params, grad_
 
 
 def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progress: bool = True,
-          callback: Callable[[int, torch.nn.Module], None] | None = None) -> dict[str, Any]:
+          callback: Callable[[int, torch.nn.Module], None] | None = None, init: str | None = None) -> dict[str, Any]:
     """Train per `cfg` (data from `samples` or cfg.train.data); returns history and the net.
 
     Distributed when launched by torchrun (WORLD_SIZE > 1 in the environment).
@@ -114,6 +148,10 @@ def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progr
     diffusion = Diffusion(cfg.diffusion)
     opt = torch.optim.AdamW(net.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
     step = 0
+    if init:  # warm start: weights only (new modules keep their init), fresh optimizer and schedule
+        missing = warm_start(net, init)
+        if rank == 0 and progress and missing:
+            print(f"[flow.train] --init: new (initialised here) {', '.join(missing)}", file=sys.stderr)
     if resume:
         rnet, rcfg, info = load_checkpoint(resume)
         net.load_state_dict(rnet.state_dict())
@@ -125,11 +163,18 @@ def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progr
         if not tc.data:
             raise ValueError("no training data: set `train.data` (a dataset dir or synthetic:N)")
         samples = load_samples(tc.data, cfg)
+    if tc.drop_clips:
+        samples, n_dropped = drop_clips(samples, tc.drop_clips)
+        if rank == 0 and progress:
+            print(f"[flow.train] drop_clips={tc.drop_clips!r}: {n_dropped} clips left out", file=sys.stderr)
     view = TrainView(samples, tc.n_scene, tc.n_query, cfg.diffusion.disp_scale, seed=tc.seed + 7919 * rank + step)
     if world > 1:
         sampler: Any = DistributedSampler(view, num_replicas=world, rank=rank, shuffle=True, seed=tc.seed, drop_last=True)
-    elif tc.op_balance > 0:  # rare ops (press, push) drawn more often
-        sampler = WeightedRandomSampler(op_weights(samples, tc.op_balance), num_samples=len(view), replacement=True,
+    elif tc.op_balance > 0 or tc.turn_balance > 0:  # rare ops (press, push) / turning clips drawn more often
+        weights = op_weights(samples, tc.op_balance)
+        if tc.turn_balance > 0:
+            weights = weights * turn_weights(samples, tc.turn_balance)
+        sampler = WeightedRandomSampler(weights, num_samples=len(view), replacement=True,
                                         generator=torch.Generator().manual_seed(tc.seed + step))
     else:
         sampler = RandomSampler(view, generator=torch.Generator().manual_seed(tc.seed + step))
@@ -243,6 +288,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--seed", type=int)
     ap.add_argument("--device", choices=("auto", "cpu", "cuda"))
     ap.add_argument("--resume", help="checkpoint to resume from")
+    ap.add_argument("--init", help="warm start from a checkpoint's weights (the config may add modules, e.g. "
+                                   "model.role_offset=true; fresh optimizer and LR schedule)")
     ap.add_argument("--set", nargs="*", default=[], metavar="SEC.FIELD=VALUE", help="config overrides")
     ap.add_argument("--val-every", type=int, default=0, metavar="N",
                     help="every N steps (and at the end) score the val split (mean-of-M ADE); --out then holds "
@@ -267,7 +314,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         from flow.model.evaluate import ValCallback
 
         val = ValCallback(cfg, cfg.train.data, every=a.val_every, n=a.val_n)
-    res = train(cfg, resume=a.resume, progress=not a.quiet, callback=val)
+    res = train(cfg, resume=a.resume, progress=not a.quiet, callback=val, init=a.init)
     if res["rank"] == 0:
         h = res["history"]
         last = sum(r["loss"] for r in h[-50:]) / max(1, len(h[-50:]))

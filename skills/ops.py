@@ -201,7 +201,9 @@ def _post_condition(op: str, ctx: SkillContext, step: Step, state: dict) -> Call
         d = (ctx.robot.tcp()[:3, 3] - state["T_ee0"][:3, 3]) @ (sign * _toward_robot(state["target0"]))
         if ctx.robot.gripper_width() < 0.003:
             return f"lost the {step.target} handle"
-        if sign < 0 and ctx.objects[step.target].type == "drawer":  # shut: pushed to the stop, or all the way
+        if ctx.objects[step.target].type == "drawer":  # a drawer: 90 % of the distance, or to its stop
+            # (the 80 % rule let a learned flow, which closes the loop in small steps, stop 12 cm out of
+            # 15 — 0.58 of the travel where 0.6 was asked)
             if d >= 0.9 * dist or (state.get("blocked") and d >= 0.5 * dist):
                 return None
             return f"hand moved {d * 100:.1f} cm and still moves freely, need {90 * dist:.1f} cm or the stop"

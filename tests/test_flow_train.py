@@ -11,7 +11,7 @@ from flow.config import preset
 from flow.dataset import make_synthetic, write_dataset
 from flow.model.checkpoint import load_checkpoint
 from flow.model.network import FlowNet
-from flow.train import build_config, lr_at, main, resume_path, spawn_local, train
+from flow.train import build_config, lr_at, main, resume_path, spawn_local, train, warm_start
 
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
@@ -94,3 +94,84 @@ def test_op_balance_weights_equalise_ops():
     assert 0.1 < half < 0.5
     with pytest.raises(ValueError, match="op_balance"):
         TrainConfig(op_balance=1.5)
+
+
+def _turned(deg: float, n: int = 8, T: int = 4) -> np.ndarray:
+    """(n, T, 3) tool flow: points on a 4 cm circle turned about x by deg over the clip, plus a shift."""
+    rng = np.random.default_rng(0)
+    p = rng.normal(size=(n, 3)) * 0.04
+    out = []
+    for t in range(T):
+        a = np.radians(deg) * t / (T - 1)
+        R = np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
+        out.append(p @ R.T + [0.01 * t, 0, 0.02 * t])
+    return np.stack(out, 1)
+
+
+def test_tool_turn_and_turn_balance_weights(tmp_path):
+    from flow.config import TrainConfig
+    from flow.dataset import FlowDataset, tool_turn_deg
+    from flow.train import turn_weights
+
+    for deg in (0.0, 10.0, 45.0, 90.0):
+        assert abs(tool_turn_deg(_turned(deg)) - deg) < 1e-6
+    samples = [{"tool": np.zeros((8, 3)), "flow": np.concatenate([_turned(d), np.zeros((4, 4, 3))])}
+               for d in (0.0, 30.0, 90.0)]
+    w = turn_weights(samples, 1.0)  # 1 + min(turn, 60) / 30
+    assert np.allclose(w.numpy(), [1.0, 2.0, 3.0])
+    assert np.allclose(turn_weights(samples, 0.0).numpy(), 1.0)
+    # the dataset reads the same turns from its shards
+    syn = _samples(6)
+    write_dataset(syn, str(tmp_path / "ds"), shard_size=4)
+    ds = FlowDataset(str(tmp_path / "ds"), None)
+    assert np.allclose(ds.tool_turns(), [tool_turn_deg(ds[i]["flow"][: len(ds[i]["tool"])]) for i in range(len(ds))])
+    with pytest.raises(ValueError, match="turn_balance"):
+        TrainConfig(turn_balance=-1.0)
+
+
+def test_init_warm_start_adds_role_offset_without_changing_the_model(tmp_path):
+    """--init loads a checkpoint without `role_offset` into a model with it: the new layer is
+    zero-initialised, so before any step the condition C is the old model's exactly."""
+    from flow.model.network import role_offsets
+
+    q = torch.tensor([[[0.0, 0, 0], [2, 0, 0], [1, 1, 1], [1, 3, 1]]])
+    roles = torch.tensor([[0, 0, 1, 1]])
+    assert torch.allclose(role_offsets(q, roles), torch.tensor([[[-1.0, 0, 0], [1, 0, 0], [0, -1, 0], [0, 1, 0]]]))
+    out = str(tmp_path / "a.safetensors")
+    cfg = preset("tiny").replace(train={"steps": 3, "out": out})
+    train(cfg, samples=_samples(8), progress=False)
+    old, _, _ = load_checkpoint(out)
+    cfg2 = cfg.replace(model={"role_offset": True})
+    new = FlowNet(cfg2.model)
+    assert warm_start(new, out) == ["offset_embed.weight", "offset_embed.bias"]
+    new.eval()
+    assert float(new.offset_embed.weight.detach().abs().sum()) == 0.0
+    s = _samples(1)[0]
+    scene = torch.from_numpy(s["scene"]).float()[None]
+    qq = torch.from_numpy(np.r_[s["tool"], s["target"]]).float()[None]
+    rr = torch.tensor([[0] * len(s["tool"]) + [1] * len(s["target"])])
+    text = torch.randn(1, cfg.model.text_dim)
+    with torch.no_grad():
+        assert torch.equal(old.condition(scene, qq, rr, text), new.condition(scene, qq, rr, text))
+    res = train(cfg2.replace(train={"steps": 5, "out": str(tmp_path / "b.safetensors")}), samples=_samples(8),
+                progress=False, init=out)
+    assert float(res["net"].offset_embed.weight.detach().abs().sum()) > 0  # it trains
+
+
+def test_drop_clips_by_op_and_episode(tmp_path):
+    from flow.config import TrainConfig
+    from flow.dataset import FlowDataset
+    from flow.train import drop_clips
+
+    syn = _samples(8)
+    for i, s in enumerate(syn):
+        s["op"], s["episode"] = ("press", "pickup")[i % 2], f"ep{i}_{('ego', 'static')[i // 4]}"
+    kept, n = drop_clips(syn, "^press:.*_ego")
+    assert n == 2 and all(not (s["op"] == "press" and s["episode"].endswith("_ego")) for s in kept)
+    write_dataset(syn, str(tmp_path / "ds"), shard_size=3)
+    ds = FlowDataset(str(tmp_path / "ds"), None)
+    sub, n = drop_clips(ds, "^press:.*_ego")
+    assert n == 2 and len(sub) == len(ds) - 2 and len(ds) == 8  # the dataset itself is unchanged
+    assert sorted(sub[i]["episode"] for i in range(len(sub))) == sorted(s["episode"] for s in kept)
+    with pytest.raises(ValueError, match="drop_clips"):
+        TrainConfig(drop_clips="press:(")

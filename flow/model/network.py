@@ -2,6 +2,7 @@
 
   H_Q = PointNeXt(P, Q_tool, Q_target)|_Q              (B, Nq, C)
   C   = Fuse(H_Q, z_l) = MLP([H_Q; z_l; g])              (B, Nq, d_cond)   late fusion
+        (+ W_o [o; γ(o)], o = q - mean of q's role's queries, with `role_offset`)
         (g: max-pooled coarsest-level feature, scene-wide context; `global_context`)
         (early fusion: z_l is added to every point embedding and C = MLP(H_Q))
   per query: tokens [c_cond; x_k^1 .. x_k^m]             (B*Nq, m+1, d_model)
@@ -16,7 +17,7 @@ import torch
 from torch import Tensor, nn
 
 from flow.config import ModelConfig
-from flow.model.pointnext import PointNeXtQuery
+from flow.model.pointnext import PointNeXtQuery, fourier
 
 
 def sinusoid(k: Tensor, dim: int) -> Tensor:
@@ -81,6 +82,7 @@ class FlowNet(nn.Module):
         c_in = self.encoder.out_dim + (cfg.text_dim if cfg.late_text else 0)
         c_in += self.encoder.global_dim if cfg.global_context else 0
         self.fuse = nn.Sequential(nn.Linear(c_in, cfg.d_cond), nn.GELU(), nn.Linear(cfg.d_cond, cfg.d_cond))
+        self.offset_embed = make_offset_embed(cfg)
         self.denoiser = Denoiser(cfg)
 
     def condition(self, scene: Tensor, queries: Tensor, roles: Tensor, text: Tensor) -> Tensor:
@@ -94,7 +96,11 @@ class FlowNet(nn.Module):
             parts.append(text.unsqueeze(1).expand(-1, hq.shape[1], -1))  # z_l per query (late fusion)
         if self.cfg.global_context:
             parts.append(glob.unsqueeze(1).expand(-1, hq.shape[1], -1))
-        return self.fuse(torch.cat(parts, dim=-1))
+        c = self.fuse(torch.cat(parts, dim=-1))
+        if self.offset_embed is not None:
+            off = role_offsets(queries, roles)  # (B, Nq, 3)
+            c = c + self.offset_embed(torch.cat([off, fourier(off, self.cfg.n_freqs, self.cfg.fourier_base)], -1))
+        return c
 
     def eps(self, xk: Tensor, k: Tensor, cond: Tensor) -> Tensor:
         """xk (B, Nq, m, 3), k (B,), cond (B, Nq, d_cond) → ε̂ (B, Nq, m, 3)."""
@@ -105,6 +111,27 @@ class FlowNet(nn.Module):
 
     def forward(self, scene: Tensor, queries: Tensor, roles: Tensor, text: Tensor, xk: Tensor, k: Tensor) -> Tensor:
         return self.eps(xk, k, self.condition(scene, queries, roles, text))
+
+
+def make_offset_embed(cfg: ModelConfig) -> nn.Linear | None:
+    """The `role_offset` layer [o; γ(o)] → d_cond, zero-initialised (a warm start from a checkpoint
+    without it computes the same C), or None."""
+    if not cfg.role_offset:
+        return None
+    lin = nn.Linear(3 + 6 * cfg.n_freqs, cfg.d_cond)
+    nn.init.zeros_(lin.weight)
+    nn.init.zeros_(lin.bias)
+    return lin
+
+
+def role_offsets(queries: Tensor, roles: Tensor) -> Tensor:
+    """queries (B, Nq, 3), roles (B, Nq) ∈ {0 tool, 1 target} → q_i - mean of the queries with q_i's role."""
+    out = torch.zeros_like(queries)
+    for r in (0, 1):
+        w = (roles == r).unsqueeze(-1).to(queries.dtype)  # (B, Nq, 1)
+        c = (queries * w).sum(1, keepdim=True) / w.sum(1, keepdim=True).clamp(min=1)  # (B, 1, 3)
+        out = out + w * (queries - c)
+    return out
 
 
 def n_params(module: nn.Module) -> int:

@@ -1,0 +1,69 @@
+"""Demonstrated vs predicted turn of the tool queries, per op (issue 5/6: pour and hang_on need the
+held object turned; a flow that translates well can still not turn it).
+
+For up to N clips per op of a dataset split, the rigid rotation (Kabsch, first → last frame) of the
+clip's tool rows in the ground truth and in each checkpoint's prediction (`DiffusionFlow.predict`:
+the mean of its M samples, what the robot executes), in degrees. Same clips, seeds and M for every
+checkpoint.
+
+  python benchmarks/flow/tool_turn.py --data data/grow/all --split train --per-op 40 \
+      --checkpoint shipped=flow/weights/bridgeact_flow.safetensors --checkpoint new=runs/x.safetensors \
+      --json out/tool_turn.json
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+
+
+def main(argv: list[str] | None = None) -> int:
+    from tqdm import tqdm
+
+    from flow.dataset import FlowDataset, tool_turn_deg
+    from flow.model.evaluate import to_query
+    from flow.model.predictor import DiffusionFlow
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--data", default="data/grow/all")
+    ap.add_argument("--split", default="train")
+    ap.add_argument("--ops", default="pour,hang_on,cut,place,open,close")
+    ap.add_argument("--per-op", type=int, default=40)
+    ap.add_argument("--checkpoint", action="append", required=True, metavar="NAME=PATH")
+    ap.add_argument("--json")
+    a = ap.parse_args(argv)
+    ds = FlowDataset(a.data, a.split)
+    ops, want = np.array(ds.ops()), a.ops.split(",")
+    rng = np.random.default_rng(0)
+    picks = {o: rng.permutation(np.flatnonzero(ops == o))[: a.per_op].tolist() for o in want}
+    preds = {name: DiffusionFlow(checkpoint=path, num_threads=1)
+             for name, path in (c.split("=", 1) for c in a.checkpoint)}
+    rows: dict[str, dict[str, list[float]]] = {o: {"demonstrated": [], **{n: [] for n in preds}} for o in want}
+    for o in want:
+        for i in tqdm(picks[o], desc=o, leave=False):
+            s = {k: (np.asarray(v, np.float32) if k in ("scene", "tool", "target", "flow") else v) for k, v in ds[i].items()}
+            nt = len(s["tool"])
+            rows[o]["demonstrated"].append(tool_turn_deg(s["flow"][:nt]))
+            for n, p in preds.items():
+                rows[o][n].append(tool_turn_deg(p.predict(to_query(s), seed=i)[:nt]))
+    table = {o: {k: {"median_deg": round(float(np.median(v)), 1), "p90_deg": round(float(np.percentile(v, 90)), 1)}
+                 for k, v in r.items() if v} | {"n": len(r["demonstrated"])} for o, r in rows.items()}
+    cols = ["demonstrated", *preds]
+    print("| op | n | " + " | ".join(f"{c} median / p90 (°)" for c in cols) + " |")
+    print("|---|---|" + "---|" * len(cols))
+    for o, t in table.items():
+        if t["n"]:
+            print(f"| {o} | {t['n']} | " + " | ".join(f"{t[c]['median_deg']} / {t[c]['p90_deg']}" for c in cols) + " |")
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump({"data": a.data, "split": a.split, "checkpoints": a.checkpoint, "per_op": table}, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

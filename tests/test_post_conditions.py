@@ -1,0 +1,51 @@
+"""Drawer post-conditions (skills.ops._post_condition) on a fake robot: how far the hand must go."""
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from runtime.spec import Step
+from skills.ops import _post_condition
+
+
+class _Robot:
+    def __init__(self) -> None:
+        self.T = np.eye(4)
+
+    def tcp(self) -> np.ndarray:
+        return self.T
+
+    def gripper_width(self) -> float:
+        return 0.02  # holding the handle
+
+
+def _ctx(kind: str) -> SimpleNamespace:
+    return SimpleNamespace(robot=_Robot(), objects={"d": SimpleNamespace(type=kind, color_name="brown")},
+                           text=lambda oid: f"brown {kind}")
+
+
+@pytest.mark.parametrize("op,sign", [("open", +1.0), ("pull", +1.0), ("close", -1.0)])
+def test_drawer_needs_ninety_percent_or_the_stop(op, sign):
+    ctx = _ctx("drawer")
+    state = {"T_ee0": np.eye(4), "target0": np.array([0.7, 0.0, 0.1])}  # toward the robot = -x
+    check = _post_condition(op, ctx, Step(op=op, target="d", params={"distance_m": 0.15}), state)
+
+    def hand_at(d: float) -> str | None:
+        ctx.robot.T = np.eye(4)
+        ctx.robot.T[0, 3] = -sign * d  # d metres toward (open) or away from (close) the robot
+        return check()
+
+    assert hand_at(0.12) is not None and "13.5 cm or the stop" in hand_at(0.12)  # 80 %: not yet
+    assert hand_at(0.136) is None
+    state["blocked"] = True  # the drawer stopped the hand
+    assert hand_at(0.08) is None and hand_at(0.07) is not None
+
+
+def test_pulled_block_keeps_eighty_percent():
+    ctx = _ctx("block")
+    state = {"T_ee0": np.eye(4), "target0": np.array([0.5, 0.0, 0.02])}
+    check = _post_condition("pull", ctx, Step(op="pull", target="d", params={"distance_m": 0.1}), state)
+    ctx.robot.T[0, 3] = -0.081
+    assert check() is None
+    ctx.robot.T[0, 3] = -0.079
+    assert "need 8.0 cm" in check()

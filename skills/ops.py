@@ -178,7 +178,9 @@ class _Record(py_trees.behaviour.Behaviour):
         tgt = bb.get(f"/step{self.i}/target_region")
         self.state.update(T_ee0=self.ctx.robot.tcp(), target0=tgt.centroid.copy(),
                           target_top=float(np.percentile(tgt.points[:, 2], 95)),
-                          target_bottom=float(np.percentile(tgt.points[:, 2], 3)))
+                          target_bottom=float(np.percentile(tgt.points[:, 2], 3)),
+                          target_radius=float(np.percentile(np.linalg.norm(tgt.points[:, :2] - tgt.centroid[:2],
+                                                                           axis=1), 90)))
         if self.step.op == "hang_on":  # the hook's whole region: the peg for the post-condition
             from skills.hang_geometry import hook_points
 
@@ -251,7 +253,15 @@ def _post_condition(op: str, ctx: SkillContext, step: Step, state: dict) -> Call
             knife = held_model_points(ctx.read("/held_model"), step.tool, ctx.robot.tcp())
             z = float(ctx.robot.tcp()[2, 3] if knife is None else knife[:, 2].min())
             need = state["target_bottom"] + 0.012
-            return None if z <= need else f"blade at {z:.3f} m, need ≤ {need:.3f} m"
+            if z > need:
+                return f"blade at {z:.3f} m, need ≤ {need:.3f} m"
+            if knife is not None:  # low, and through the fruit: the edge's low points within its footprint
+                edge = knife[knife[:, 2] <= z + 0.01, :2]
+                off = float(np.linalg.norm(edge - state["target0"][:2], axis=1).min())
+                if off > state["target_radius"]:
+                    return (f"blade down beside the {step.target}: {off * 100:.1f} cm from its centre "
+                            f"(radius {state['target_radius'] * 100:.1f} cm)")
+            return None
         if op == "hang_on":  # the ring's hole at its rest on the peg (the held model at the TCP); hung: the Check
             from skills.hang_geometry import mug_handle, peg_geometry, rest_point
 

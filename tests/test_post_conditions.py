@@ -49,3 +49,22 @@ def test_pulled_block_keeps_eighty_percent():
     assert check() is None
     ctx.robot.T[0, 3] = -0.079
     assert "need 8.0 cm" in check()
+
+
+def test_cut_needs_the_blade_low_and_through_the_fruit():
+    blade = np.c_[np.linspace(-0.05, 0.05, 21), np.zeros(21), np.zeros(21)]  # edge along x, in the TCP frame
+    ctx = _ctx("fruit")
+    ctx.read = lambda key: ("knife", blade) if key == "/held_model" else None
+    state = {"T_ee0": np.eye(4), "target0": np.array([0.5, 0.0, 0.03]), "target_bottom": 0.0,
+             "target_radius": 0.03}
+    check = _post_condition("cut", ctx, Step(op="cut", target="d", tool="knife"), state)
+
+    def blade_at(x: float, y: float, z: float) -> str | None:
+        ctx.robot.T = np.eye(4)
+        ctx.robot.T[:3, 3] = [x, y, z]
+        return check()
+
+    assert "blade at" in blade_at(0.5, 0.0, 0.05)  # still above
+    assert blade_at(0.5, 0.0, 0.01) is None  # down through the centre
+    assert blade_at(0.5, 0.025, 0.01) is None  # off-centre but inside the footprint
+    assert "beside" in blade_at(0.5, 0.06, 0.01)  # down next to it

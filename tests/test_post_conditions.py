@@ -1,11 +1,11 @@
-"""Drawer post-conditions (skills.ops._post_condition) on a fake robot: how far the hand must go."""
+"""Drawer post-conditions (skills.post_conditions._post_condition) on a fake robot: how far the hand must go."""
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from runtime.spec import Step
-from skills.ops import _post_condition
+from skills.post_conditions import _post_condition
 
 
 class _Robot:

@@ -16,11 +16,12 @@ shard is a numpy .npz with ragged arrays concatenated along axis 0 plus offsets:
 """
 from __future__ import annotations
 
+import copy
 import json
 import math
 import os
 from collections import OrderedDict
-from typing import Any, Iterable, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 import torch
@@ -125,34 +126,33 @@ class FlowDataset(Dataset):
 
     def column(self, key: str) -> list[str]:
         """A string column (`op`, `episode`, `text`, `object_instance`) of every item of this split."""
-        cols = {}
+        return self._per_item(lambda z: [str(o) for o in z[key]])
+
+    def _per_item(self, read: Callable[[Any], Sequence[Any]]) -> list[Any]:
+        """`read(shard)` → one value per row of the shard (an open npz, only the arrays it touches are
+        loaded), gathered for the items of this split."""
+        per = {}
         for si, name in enumerate(self.manifest["shards"]):
             with np.load(os.path.join(self.root, name)) as z:
-                cols[si] = [str(o) for o in z[key]]
-        return [cols[si][r] for si, r in (self._index[i] for i in self.indices)]
+                per[si] = read(z)
+        return [per[si][r] for si, r in (self._index[i] for i in self.indices)]
 
     def subset(self, keep: Sequence[bool]) -> "FlowDataset":
         """The items of this split where `keep` is true (shares the shard cache)."""
         if len(keep) != len(self.indices):
             raise ValueError(f"`keep` must have one entry per item ({len(self.indices)}), got {len(keep)}")
-        out = object.__new__(FlowDataset)
-        out.__dict__.update(self.__dict__)
+        out = copy.copy(self)
         out.indices = [i for i, k in zip(self.indices, keep) if k]
         return out
 
     def tool_turns(self) -> np.ndarray:
         """(N,) degrees: the tool queries' rigid turn over each clip of this split (`tool_turn_deg`),
         read from the shards' flow / tool columns only."""
-        per: dict[int, np.ndarray] = {}
-        for si, name in enumerate(self.manifest["shards"]):
-            with np.load(os.path.join(self.root, name)) as z:
-                fl, to, go = z["flow"], z["tool_off"], z["target_off"]
-                rows = []
-                for r in range(len(to) - 1):
-                    qo, nt = to[r] + go[r], to[r + 1] - to[r]
-                    rows.append(tool_turn_deg(fl[qo:qo + nt]))
-                per[si] = np.asarray(rows)
-        return np.array([per[si][r] for si, r in (self._index[i] for i in self.indices)])
+        def read(z: Any) -> list[float]:
+            fl, to, go = z["flow"], z["tool_off"], z["target_off"]
+            return [tool_turn_deg(fl[to[r] + go[r]:to[r] + go[r] + to[r + 1] - to[r]]) for r in range(len(to) - 1)]
+
+        return np.array(self._per_item(read))
 
     def _shard(self, si: int) -> dict[str, np.ndarray]:
         if si not in self._cache:

@@ -19,7 +19,6 @@ def _observe_region(ctx: SkillContext, oid: str):
     return ctx.grounder.ground(obs, oid, ctx.text(oid))
 
 
-
 class _Record(py_trees.behaviour.Behaviour):
     """Record the start state the post-condition compares against (own TCP, grounded centroids)."""
 

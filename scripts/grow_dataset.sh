@@ -4,9 +4,10 @@
 # dataset of its own, so the merged set (OUT/all) is usable at any time.
 #   [EXTRA="data/dataset ..."] nice -n 5 bash scripts/grow_dataset.sh data/grow 20000 [first_seed] [jobs]
 # EXTRA: other built datasets merged in (and counted toward TARGET).
+# OPS: comma list of ops to record (default all); PER_OP demonstrations of each per chunk.
 set -euo pipefail
 OUT=${1:-data/grow}; TARGET=${2:-20000}; SEED=${3:-200}; JOBS=${4:-1}
-PER_OP=${PER_OP:-2}; VIEWS=${VIEWS:-3}; W=${W:-256}; H=${H:-192}
+OPS=${OPS:-all}; PER_OP=${PER_OP:-2}; VIEWS=${VIEWS:-3}; W=${W:-256}; H=${H:-192}
 BIN="$(dirname "$0")/../.venv/bin/bridgeact"
 mkdir -p "$OUT"
 log() { echo "[$(date +%T)] $*" | tee -a "$OUT/grow.log"; }
@@ -14,7 +15,7 @@ while :; do
   [ -e "$OUT/STOP" ] && { log "STOP file: done"; break; }
   if [ ! -f "$OUT/ds_$SEED/manifest.json" ]; then
     t0=$(date +%s)
-    "$BIN" data record --ops all --episodes "$PER_OP" --seed "$SEED" --views "$VIEWS" --width "$W" --height "$H" \
+    "$BIN" data record --ops "$OPS" --episodes "$PER_OP" --seed "$SEED" --views "$VIEWS" --width "$W" --height "$H" \
       --jobs "$JOBS" --out "$OUT/ep_$SEED" --quiet > "$OUT/record_$SEED.json"
     t1=$(date +%s)
     "$BIN" data build "$OUT/ep_$SEED" --out "$OUT/ds_$SEED" --jobs "$JOBS" --quiet > "$OUT/build_$SEED.json"

@@ -30,11 +30,10 @@ import numpy as np
 
 from flow.base import CLIP_S, HORIZON, SCENE_RADIUS_M
 from flow.data.annotate import ANNOTATORS, HAND, clip_task
+from flow.data.contact import HAND_GREY, snap_episode
 from flow.data.format import Episode, EpisodeError, list_episodes
 from flow.data.lift import apply_models, estimate_poses, gripper_proxy, lift, multi_rigid, sor
 from flow.data.track import SEGMENTERS, TRACKERS
-
-HAND_GREY = (0.6, 0.6, 0.62)
 
 
 @dataclass
@@ -67,6 +66,8 @@ class BuildConfig:
     annotator: str = "metadata"
     shard_size: int = 256
     seed: int = 0
+    snap_ops: str = "press"  # comma list: ops whose hand proxy is snapped onto the pushed target (contact.py); "" off
+    snap_max_gap_m: float = 0.015  # an episode's proxy farther than this from the target at contact is snapped
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -84,6 +85,8 @@ class BuildConfig:
             raise ValueError("`rigid_thresh_m` and `max_speed_mps` must be > 0")
         if self.region_m <= 0 or self.min_motion_m < 0 or self.fb_thresh_px <= 0:
             raise ValueError("`region_m` and `fb_thresh_px` must be > 0, `min_motion_m` ≥ 0")
+        if self.snap_max_gap_m < 0:
+            raise ValueError(f"`snap_max_gap_m` must be ≥ 0, got {self.snap_max_gap_m}")
         if self.tracker not in TRACKERS:
             raise ValueError(f"unknown tracker `{self.tracker}`; known: {', '.join(TRACKERS)}")
         if self.segmenter not in SEGMENTERS:
@@ -326,6 +329,10 @@ def build_episode(path: str | os.PathLike, cfg: BuildConfig, provenance: bool = 
             smp["hand_rows"] = is_hand
         samples.append(smp)
         stats["kept"] += 1
+    ops = [o for o in cfg.snap_ops.split(",") if o]
+    shift = snap_episode(samples, ops, cfg.snap_max_gap_m) if ops else None
+    if shift is not None:
+        stats["proxy_snapped_cm"] = round(float(np.linalg.norm(shift)) * 100, 2)
     stats["wall_s"] = round(time.perf_counter() - t_wall, 3)
     return samples, stats
 

@@ -1,4 +1,4 @@
-"""`bridgeact data {record, build, check, show}` (dispatched from runtime/cli.py's EXTERNAL table).
+"""`bridgeact data {record, build, check, show, merge, snap-contact}` (dispatched from runtime/cli.py's EXTERNAL table).
 
 Exit codes: 0 ok, 1 nothing produced / check failed, 2 bad input (one paragraph on stderr).
 """
@@ -60,6 +60,15 @@ def _parser() -> argparse.ArgumentParser:
     m = sub.add_parser("merge", help="one dataset over several built ones (shards referenced, split kept)")
     m.add_argument("inputs", nargs="+", help="`data build` output folders")
     m.add_argument("--out", required=True)
+    k = sub.add_parser("snap-contact", help="a built dataset → one whose hand proxies touch what they push "
+                       "(shards with a snapped episode rewritten, the rest referenced)")
+    k.add_argument("dataset", help="a `data build` or `data merge` output")
+    k.add_argument("--out", required=True)
+    k.add_argument("--ops", default="press", help="comma list of ops to snap (default: press)")
+    k.add_argument("--max-gap-cm", type=float, default=1.5,
+                   help="snap an episode whose proxy stops farther than this from the target at contact")
+    k.add_argument("--compress", action="store_true", help="zip-compress the rewritten shards (a committed set)")
+    k.add_argument("--quiet", action="store_true")
     return ap
 
 
@@ -172,13 +181,28 @@ def _merge(args: argparse.Namespace) -> int:
     return 0
 
 
+def _snap(args: argparse.Namespace) -> int:
+    from flow.data.contact import snap_dataset
+
+    ops = [o.strip() for o in args.ops.split(",") if o.strip()]
+    bad = [o for o in ops if o not in ALL_OPS]
+    if bad or not ops:
+        raise ValueError(f"--ops: unknown op {', '.join(bad) or '(none)'}; use {', '.join(ALL_OPS)}")
+    if args.max_gap_cm < 0:
+        raise ValueError(f"--max-gap-cm must be ≥ 0, got {args.max_gap_cm}")
+    s = snap_dataset(args.dataset, args.out, ops, args.max_gap_cm / 100, progress=not args.quiet,
+                     compress=args.compress)
+    print(json.dumps({"out": args.out, **s}))
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(list(argv) if argv is not None else None)
     from flow.data.format import EpisodeError
 
     try:
         return {"record": _record, "build": _build, "check": _check, "show": _show,
-                "merge": _merge}[args.cmd](args)
+                "merge": _merge, "snap-contact": _snap}[args.cmd](args)
     except (ValueError, EpisodeError, FileNotFoundError, IndexError) as e:
         print(f"bridgeact data {args.cmd}: {e}", file=sys.stderr)
         return 2

@@ -73,7 +73,7 @@ def scenario(renderer: str, camera: bool) -> dict:
 
     cam.Camera.capture = timed
     try:
-        r = run_steps(scn, scn.steps, RunOptions(seed=0, renderer=renderer))
+        r = run_steps(scn, scn.steps, RunOptions(seed=0, renderer=renderer, flow="keypoint"))  # as documented above
     finally:
         cam.Camera.capture = orig
     wall, sim = r["wall_time_s"], r["sim_time_s"]

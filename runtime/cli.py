@@ -14,6 +14,7 @@ from typing import Any, Sequence
 
 GROUNDERS = ("rgbd", "oracle")
 FLOWS = ("keypoint", "diffusion")
+DEFAULT_FLOW = "diffusion"  # CONTRACTS §3: the shipped checkpoint; `keypoint` is the baseline
 
 def _policies() -> tuple[str, ...]:
     from runtime.policies import POLICIES
@@ -55,9 +56,9 @@ def _common(p: argparse.ArgumentParser, planner_help: str) -> None:
     p.add_argument("--planner", default=None, help=planner_help)
     p.add_argument("--grounder", default="rgbd", help=f"region grounder: {', '.join(GROUNDERS)} (default rgbd; "
                    "oracle reads simulator labels)")
-    p.add_argument("--flow", default="keypoint", help=f"flow predictor: {', '.join(FLOWS)} (the shipped "
-                   "checkpoint flow/weights/bridgeact_flow.safetensors) or a checkpoint path (*.safetensors) "
-                   "(default keypoint)")
+    p.add_argument("--flow", default=DEFAULT_FLOW, help=f"flow predictor: {', '.join(FLOWS)} (diffusion: the "
+                   "shipped checkpoint flow/weights/bridgeact_flow.safetensors; keypoint: the straight-line "
+                   f"keypoint baseline) or a checkpoint path (*.safetensors) (default {DEFAULT_FLOW})")
     p.add_argument("--policy", default="affordance", help=f"policy: {', '.join(_policies())} (default affordance)")
     p.add_argument("--embodiment", default="franka", choices=EMBODIMENTS,
                    help="scripted policy: franka (default) or hand (floating two-finger hand)")
@@ -90,7 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("paths", nargs="+", help="scenario files or folders")
     p.add_argument("--seeds", type=int, default=10, help="seeds 0..K-1 (default 10)")
     p.add_argument("--jobs", type=int, default=1, help="parallel worker processes")
-    for a, d, h in (("--grounder", "rgbd", "grounder"), ("--flow", "keypoint", "flow predictor"),
+    for a, d, h in (("--grounder", "rgbd", "grounder"), ("--flow", DEFAULT_FLOW, "flow predictor"),
                     ("--policy", "affordance", "policy")):
         p.add_argument(a, default=d, help=h)
     p.add_argument("--embodiment", default="franka", choices=EMBODIMENTS,

@@ -24,7 +24,7 @@ class RunOptions:
     seed: int = 0
     policy: str = "affordance"
     grounder: str = "rgbd"
-    flow: str = "keypoint"
+    flow: str = "diffusion"  # the shipped checkpoint (CONTRACTS §3); "keypoint" is the baseline
     tick_hz: float = 20.0
     rerun: str | None = None
     renderer: str = "auto"

@@ -36,7 +36,7 @@ def test_sim_timeout_passes_child_result():
 def test_task_time_limit_fails_the_running_step(root):
     scn = load_scenario(root / "scenarios" / "pickup_cup.yaml")
     scn.time_s = 1.5  # far too short for grasp + pickup
-    r = run_steps(scn, scn.steps, RunOptions(seed=0, renderer="tiny"))
+    r = run_steps(scn, scn.steps, RunOptions(seed=0, renderer="tiny", flow="keypoint"))
     assert r["success"] is False
     assert r["failure"]["step"] == 0 and r["failure"]["op"] == "grasp"
     assert "timed out" in r["failure"]["reason"] and "limits.time_s" in r["failure"]["reason"]

@@ -144,7 +144,7 @@ def test_dropped_cup_is_regrasped(root):
     from runtime.executor import RunOptions, run_steps
 
     scn = load_scenario(root / "scenarios/faults/pickup_cup_drop.yaml")
-    r = run_steps(scn, scn.steps, RunOptions(seed=0, renderer="tiny"))
+    r = run_steps(scn, scn.steps, RunOptions(seed=0, renderer="tiny", flow="keypoint"))
     assert r["faults"] and r["faults"][0]["type"] == "drop"
     assert r["steps"][1]["recoveries"] == 1 and "regrasp" in r["steps"][1]["recovery_log"][0]
     assert r["success"], r["failure"]

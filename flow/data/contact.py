@@ -22,6 +22,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from flow.data.merge import read_manifest
+
 HAND_GREY = (0.6, 0.6, 0.62)  # colour of the proxy's points in the scene (build.py draws them)
 MIN_PUSH_M = 0.004  # the target moves at least this far in a contact clip
 DOWN = np.array([0.0, 0.0, -1.0], np.float32)  # a press pushes along gravity (buttons sit on tables)
@@ -82,9 +84,6 @@ def snap_episode(samples: list[dict[str, Any]], ops: Sequence[str], max_gap_m: f
     return shift
 
 
-def _shard_paths(root: Path) -> tuple[dict[str, Any], list[Path]]:
-    m = json.loads((root / "manifest.json").read_text())
-    return m, [(root / s).resolve() for s in m["shards"]]
 
 
 def snap_dataset(src: str | os.PathLike, out: str | os.PathLike, ops: Sequence[str] = ("press",),
@@ -94,11 +93,10 @@ def snap_dataset(src: str | os.PathLike, out: str | os.PathLike, ops: Sequence[s
     from tqdm import tqdm
 
     src, out = Path(src), Path(out)
-    if not (src / "manifest.json").is_file():
-        raise FileNotFoundError(f"{src}: no manifest.json (is it a `bridgeact data build` output?)")
+    man = read_manifest(src)
     if out.resolve() == src.resolve():
         raise ValueError("snap-contact writes a new dataset: --out must differ from the input")
-    man, paths = _shard_paths(src)
+    paths = [(src / s).resolve() for s in man["shards"]]
     gaps: dict[str, list] = defaultdict(list)
     clips: dict[str, int] = defaultdict(int)
     for p in tqdm(paths, desc="measure", unit="shard", disable=not progress):

@@ -14,6 +14,14 @@ from pathlib import Path
 from typing import Any, Sequence
 
 
+def read_manifest(d: str | os.PathLike) -> dict[str, Any]:
+    """A built dataset's manifest.json, or FileNotFoundError naming the folder."""
+    mf = Path(d) / "manifest.json"
+    if not mf.is_file():
+        raise FileNotFoundError(f"{d}: no manifest.json (is it a `bridgeact data build` output?)")
+    return json.loads(mf.read_text())
+
+
 def merge_datasets(inputs: Sequence[str | os.PathLike], out: str | os.PathLike) -> dict[str, Any]:
     """→ the merged manifest (also written to OUT/manifest.json)."""
     out = Path(out)
@@ -25,10 +33,7 @@ def merge_datasets(inputs: Sequence[str | os.PathLike], out: str | os.PathLike) 
     n, horizon, parts = 0, None, []
     for d in inputs:
         d = Path(d)
-        mf = d / "manifest.json"
-        if not mf.is_file():
-            raise FileNotFoundError(f"{d}: no manifest.json (is it a `bridgeact data build` output?)")
-        m = json.loads(mf.read_text())
+        m = read_manifest(d)
         if horizon is not None and int(m["horizon"]) != horizon:
             raise ValueError(f"{d}: horizon {m['horizon']} differs from the other inputs' {horizon}")
         horizon = int(m["horizon"])

@@ -145,9 +145,10 @@ class LossConfig:
     robust: str = "huber"  # ρ: "huber" | "charbonnier" | "l2"
     robust_delta: float = 1.0  # Huber δ / Charbonnier ε, normalised units
     aux_snr_cap: float = 1.0  # L_step / L_acc of a sample weighted by min(SNR(k), cap)/cap; 0 = unweighted
+    lambda_rigid: float = 0.0  # L_rig: the tool rows' motion about their centroid (their turn); 0 = off
 
     def __post_init__(self) -> None:
-        for name in ("lambda_diff", "lambda_step", "lambda_acc", "min_snr_gamma", "motion_beta", "aux_snr_cap"):
+        for name in ("lambda_diff", "lambda_step", "lambda_acc", "min_snr_gamma", "motion_beta", "aux_snr_cap", "lambda_rigid"):
             _nonneg(name, getattr(self, name))
         _check(0.0 <= self.acc_mix <= 1.0, f"`acc_mix` must be in [0, 1], got {self.acc_mix}")
         _pos("motion_scale", self.motion_scale)
@@ -181,6 +182,9 @@ class TrainConfig:
     # e.g. "^press:.*_ego" drops the head-camera press clips (their hand proxy sits on the back of the
     # hand, ≈ 5 cm above the button, benchmarks/data/proxy_contact.py). "" keeps every clip.
     drop_clips: str = ""
+    # ops whose clips of the way back after the act are left out (flow/data/phases.py: a pour turning
+    # the cup back upright — the runtime's retreat does that): "pour"; "" keeps them
+    drop_return_ops: str = ""
 
     def __post_init__(self) -> None:
         for name in ("steps", "batch_size", "n_scene", "n_query", "log_every"):
@@ -191,6 +195,11 @@ class TrainConfig:
         _check(self.device in ("auto", "cpu", "cuda"), f"`device` must be 'auto', 'cpu' or 'cuda', got {self.device!r}")
         _check(0.0 <= self.op_balance <= 1.0, f"`op_balance` must be in [0, 1], got {self.op_balance}")
         _nonneg("turn_balance", self.turn_balance)
+        from flow.data.phases import RETURN_OPS
+
+        bad = [o for o in self.drop_return_ops.split(",") if o and o not in RETURN_OPS]
+        _check(not bad, f"`drop_return_ops` must be a comma list of {', '.join(RETURN_OPS)}, got "
+                        f"{self.drop_return_ops!r}")
         try:
             re.compile(self.drop_clips)
         except re.error as e:

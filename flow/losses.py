@@ -8,7 +8,13 @@ x̂_0 recovered from the ε prediction, s^t = Σ_{τ<=t} Δq^τ = q^t - q^0.
   r_i    = Σ_{t=1..m} ρ(ŝ_i^t - s_i^t)                         (ρ robust, on the 3-vector)
   w_i    = g((1/m) Σ_t ||Δq_i^t||),  g(x) = 1 + β x / scale  (monotone increasing)
   L_acc  = (1-λ) (1/Nq) Σ_i r_i + λ Σ_i w_i r_i / Σ_i w_i
-  L      = λ_diff L_diff + λ_step L_step + λ_acc L_acc
+  L_rig  = (1/|tool|) Σ_{i∈tool} Σ_t ||(ŝ_i^t - ŝ_c^t) - (s_i^t - s_c^t)||²   (s_c: the tool rows' mean)
+  L      = λ_diff L_diff + λ_step L_step + λ_acc L_acc + λ_rig L_rig
+
+L_rig scores the tool rows' motion about their own centroid — the turn of a held
+cup or mug, a few cm against a translation of 10 cm or more, which L_step and
+L_acc weigh no more than any other centimetre (issue 6: pour and hang_on turned
+too little).
 
 Each function returns one value per sample (B,); `total_loss` averages over the
 batch, weighting L_step / L_acc of a sample by min(SNR(k), cap)/cap (x̂_0 from
@@ -61,6 +67,18 @@ def acc_loss(x0_hat: Tensor, x0: Tensor, w: Tensor, lam: float, kind: str = "hub
     return (1 - lam) * r.mean(-1) + lam * (w * r).sum(-1) / w.sum(-1)
 
 
+def rigid_loss(x0_hat: Tensor, x0: Tensor, tool: Tensor) -> Tensor:
+    """The tool rows' error about their centroid: x0_hat, x0 (B, Nq, m, 3), tool (B, Nq) bool → (B,).
+
+    Samples without tool rows score 0."""
+    w = tool.to(x0.dtype)[..., None, None]  # (B, Nq, 1, 1)
+    n = w.sum(1, keepdim=True).clamp(min=1.0)  # (B, 1, 1, 1)
+    s_hat, s = x0_hat.cumsum(-2), x0.cumsum(-2)  # (B, Nq, m, 3) positions since frame 0
+    e = s_hat - s
+    e = e - (w * e).sum(1, keepdim=True) / n  # minus the rows' mean error: what a translation cannot fix
+    return (w * e.pow(2)).sum((-1, -2, -3)) / n[:, 0, 0, 0]
+
+
 def total_loss(
     cfg: LossConfig,
     eps: Tensor,
@@ -70,8 +88,10 @@ def total_loss(
     alpha: Tensor,
     snr: Tensor,
     disp_scale: float,
+    roles: Tensor | None = None,
 ) -> dict[str, Tensor]:
-    """All terms, batch-averaged. Shapes (B, Nq, m, 3); alpha, snr (B,)."""
+    """All terms, batch-averaged. Shapes (B, Nq, m, 3); alpha, snr (B,); roles (B, Nq), 0 = tool
+    (needed when `cfg.lambda_rigid` > 0)."""
     l_diff = diff_loss(eps, eps_hat, alpha)
     l_step = step_loss(x0_hat, x0)
     if cfg.motion_weighting:
@@ -89,4 +109,9 @@ def total_loss(
         "acc": (a_aux * l_acc).mean(),
     }
     out["loss"] = cfg.lambda_diff * out["diff"] + cfg.lambda_step * out["step"] + cfg.lambda_acc * out["acc"]
+    if cfg.lambda_rigid > 0:
+        if roles is None:
+            raise ValueError("`lambda_rigid` > 0 needs the query roles")
+        out["rigid"] = (a_aux * rigid_loss(x0_hat, x0, roles == 0)).mean()
+        out["loss"] = out["loss"] + cfg.lambda_rigid * out["rigid"]
     return out

@@ -74,6 +74,16 @@ def drop_clips(samples: Any, pattern: str) -> tuple[Any, int]:
     return kept, len(samples) - len(kept)
 
 
+def drop_return(samples: Any, ops: Sequence[str]) -> tuple[Any, int]:
+    """Samples without the `ops`' clips of the way back (`flow.data.phases`), and how many were left out."""
+    from flow.data.phases import dataset_return_clips
+
+    back = dataset_return_clips(samples, [o for o in ops if o])
+    if hasattr(samples, "subset"):
+        return samples.subset((~back).tolist()), int(back.sum())
+    return [s for s, b in zip(samples, back) if not b], int(back.sum())
+
+
 def turn_weights(samples: Any, balance: float) -> torch.Tensor:
     """(N,) sampling weight factors 1 + balance · min(turn, 60°) / 30° (turn: `tool_turn_deg`)."""
     from flow.dataset import tool_turn_deg
@@ -110,7 +120,8 @@ def compute_losses(net: torch.nn.Module, diffusion: Diffusion, cfg: FlowConfig, 
     eps_hat = net(batch["scene"], batch["queries"], batch["roles"], text, xk, k)
     x0_hat = diffusion.x0_from_eps(xk, k, eps_hat)
     alpha = diffusion.min_snr_weight(k, cfg.loss.min_snr_gamma)
-    return total_loss(cfg.loss, eps, eps_hat, x0, x0_hat, alpha, diffusion.snr(k), cfg.diffusion.disp_scale)
+    return total_loss(cfg.loss, eps, eps_hat, x0, x0_hat, alpha, diffusion.snr(k), cfg.diffusion.disp_scale,
+                      batch["roles"])
 
 
 def optimizer_step(opt: torch.optim.Optimizer, loss: torch.Tensor, params, grad_clip: float) -> None:
@@ -167,6 +178,11 @@ def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progr
         samples, n_dropped = drop_clips(samples, tc.drop_clips)
         if rank == 0 and progress:
             print(f"[flow.train] drop_clips={tc.drop_clips!r}: {n_dropped} clips left out", file=sys.stderr)
+    if tc.drop_return_ops:
+        samples, n_dropped = drop_return(samples, tc.drop_return_ops.split(","))
+        if rank == 0 and progress:
+            print(f"[flow.train] drop_return_ops={tc.drop_return_ops!r}: {n_dropped} clips of the way back left out",
+                  file=sys.stderr)
     view = TrainView(samples, tc.n_scene, tc.n_query, cfg.diffusion.disp_scale, seed=tc.seed + 7919 * rank + step)
     if world > 1:
         sampler: Any = DistributedSampler(view, num_replicas=world, rank=rank, shuffle=True, seed=tc.seed, drop_last=True)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import py_trees
 from py_trees.common import Access, Status
+from scipy.spatial.transform import Rotation
 
 from flow.base import SCENE_RADIUS_M, FlowQuery
 from grounding.base import GroundingError, Region
@@ -241,12 +242,14 @@ class ExecuteFlow(StepBehaviour):
     holds, or fails when progress stalls: after `max_replans` re-predictions (default: the
     predictor's `closed_loop_replans` — a one-shot keypoint plan needs few, a learned
     1.5 s horizon many) or when the last `stall_window` predictions moved the TCP less
-    than `stall_m` in all. Each prediction's rotation is kept only where it is significant
-    against the rigid fit's residual (`rotation_snr`), so noisy flow on a small rigid set
-    (the two finger pads) does not turn the hand.
+    than `stall_m` and turned it less than `stall_deg` in all (a pour turning the cup in place
+    is progress). Each prediction's rotation is kept only where it is significant against the
+    rigid fit's residual (`rotation_snr`), so noisy flow on a small rigid set (the two finger
+    pads) does not turn the hand — except for ops whose motion is the held tool's turn
+    (`SkillSpec.turns`: pour), where a small turn per horizon under noisy flow is the op.
     """
 
-    stall_window, stall_m, rotation_snr = 3, 0.015, 2.0
+    stall_window, stall_m, stall_deg, rotation_snr = 3, 0.015, 5.0, 2.0
     yaw_free_ops = ("place",)  # a placed object may turn about the vertical: the arm's reach decides
 
     def __init__(self, ctx: SkillContext, step: int, op: str, predictor: PredictFlow, ground: list[Ground],
@@ -266,7 +269,8 @@ class ExecuteFlow(StepBehaviour):
 
     def _load(self) -> None:
         flow, rows, T0 = self.get("flow"), self.get("flow_rows"), self.get("T_ee0")
-        Ts = flow_to_transforms(flow, rows, rotation_snr=self.rotation_snr)  # (T, 4, 4) world-frame motion
+        snr = 0.0 if SKILLS[self.op].turns else self.rotation_snr  # a pour's turn is the op, kept as predicted
+        Ts = flow_to_transforms(flow, rows, rotation_snr=snr)  # (T, 4, 4) world-frame motion
         self.waypoints = [Ts[t] @ T0 for t in range(1, len(Ts))]  # T_world_ee per frame
         if self.constrain is not None:
             self.waypoints = self.constrain(self.waypoints, T0)
@@ -275,7 +279,7 @@ class ExecuteFlow(StepBehaviour):
         steps = " → ".join("(" + ", ".join(f"{v * 100:+.1f}" for v in W[:3, 3] - T0[:3, 3]) + ")"
                            for W in self.waypoints)
         R = self.waypoints[-1][:3, :3] @ T0[:3, :3].T  # the hand's turn over the horizon, as executed
-        ang = np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1)))
+        ang = np.degrees(Rotation.from_matrix(R).magnitude())
         self.ctx.event(self.step, f"flow {getattr(self, 'replans', 0) + 1}: TCP offsets {steps} cm, "
                                   f"turn {ang:.0f}° (from {', '.join(f'{v:.3f}' for v in T0[:3, 3])})")
 
@@ -306,7 +310,8 @@ class ExecuteFlow(StepBehaviour):
 
     def initialise(self) -> None:
         self.replans = 0
-        self.starts = [self.ctx.robot.tcp()[:3, 3].copy()]  # TCP where each prediction began
+        self.starts = [self.ctx.robot.tcp()]  # T_world_ee where each prediction began
+        self.state["tcp_reached"] = []  # T_world_ee where each waypoint ended (the post-condition may read it)
         self._load()
 
     def _next(self) -> None:
@@ -331,6 +336,7 @@ class ExecuteFlow(StepBehaviour):
             if not r.motion_done(tol_m=0.01) and not blocked:
                 return Status.RUNNING
             self.state["blocked"] = blocked  # the post-condition may read it (a drawer pushed to its stop)
+            self.state.setdefault("tcp_reached", []).append(r.tcp())  # T_world_ee at each waypoint: a cut is a stroke
             if blocked:  # contact stops the hand short of the waypoint: re-observe and re-plan
                 self.ctx.event(self.step, f"waypoint {self.i + 1} not reached in {self.waypoint_timeout_s:g} s")
                 self.i = len(self.waypoints) - 1
@@ -344,11 +350,11 @@ class ExecuteFlow(StepBehaviour):
                 return Status.SUCCESS
             if self.replans >= self.max_replans:
                 return self.fail(f"progress stalled after {self.replans + 1} predictions: {reason}")
-            self.starts.append(r.tcp()[:3, 3].copy())
-            if len(self.starts) > self.stall_window and \
-                    np.linalg.norm(self.starts[-1] - self.starts[-1 - self.stall_window]) < self.stall_m:
+            self.starts.append(r.tcp())
+            if len(self.starts) > self.stall_window and not self._progressed(self.starts[-1 - self.stall_window]):
                 return self.fail(f"progress stalled (the last {self.stall_window} predictions moved the hand "
-                                 f"< {self.stall_m * 100:.1f} cm) after {self.replans + 1} predictions: {reason}")
+                                 f"< {self.stall_m * 100:.1f} cm and turned it < {self.stall_deg:g}°) after "
+                                 f"{self.replans + 1} predictions: {reason}")
             self.replans += 1
             for g in self.grounders:
                 if g.update() != Status.SUCCESS:
@@ -359,6 +365,12 @@ class ExecuteFlow(StepBehaviour):
             return Status.RUNNING
         except Exception as e:  # Unreachable waypoints and the like fail the step with the reason
             return self.fail(f"waypoint {self.i + 1}: {e}")
+
+    def _progressed(self, T_before: np.ndarray) -> bool:
+        """Has the hand moved ≥ `stall_m` or turned ≥ `stall_deg` since T_before (T_world_ee)?"""
+        T = self.starts[-1]
+        turn = Rotation.from_matrix(T_before[:3, :3].T @ T[:3, :3]).magnitude()
+        return bool(np.linalg.norm(T[:3, 3] - T_before[:3, 3]) >= self.stall_m or np.degrees(turn) >= self.stall_deg)
 
     def terminate(self, new_status: Status) -> None:
         if new_status == Status.INVALID:

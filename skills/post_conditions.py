@@ -52,6 +52,21 @@ def _post_condition(op: str, ctx: SkillContext, step: Step, state: dict) -> Call
     """The op's post-condition from the robot's own state and fresh observations."""
     p = step.params
 
+    def cut_at(T: np.ndarray) -> str | None:
+        """The held knife's lowest point (its model from the grasp), else the TCP, with the hand at T."""
+        knife = held_model_points(ctx.read("/held_model"), step.tool, T)
+        z = float(T[2, 3] if knife is None else knife[:, 2].min())
+        need = state["target_bottom"] + 0.012
+        if z > need:
+            return f"blade at {z:.3f} m, need ≤ {need:.3f} m"
+        if knife is not None:  # low, and through the fruit: the edge's low points within its footprint
+            edge = knife[knife[:, 2] <= z + 0.01, :2]
+            off = float(np.linalg.norm(edge - state["target0"][:2], axis=1).min())
+            if off > state["target_radius"]:
+                return (f"blade down beside the {step.target}: {off * 100:.1f} cm from its centre "
+                        f"(radius {state['target_radius'] * 100:.1f} cm)")
+        return None
+
     def moved_hand(sign: float, dist: float) -> str | None:
         d = (ctx.robot.tcp()[:3, 3] - state["T_ee0"][:3, 3]) @ (sign * _toward_robot(state["target0"]))
         if ctx.robot.gripper_width() < 0.003:
@@ -102,19 +117,9 @@ def _post_condition(op: str, ctx: SkillContext, step: Step, state: dict) -> Call
             tilt = float(np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))))
             need = float(p.get("angle_deg", 110.0)) - 20.0
             return None if tilt >= need else f"tilted {tilt:.0f}°, need ≥ {need:.0f}°"
-        if op == "cut":  # the held knife's lowest point (its model from the grasp), else the TCP
-            knife = held_model_points(ctx.read("/held_model"), step.tool, ctx.robot.tcp())
-            z = float(ctx.robot.tcp()[2, 3] if knife is None else knife[:, 2].min())
-            need = state["target_bottom"] + 0.012
-            if z > need:
-                return f"blade at {z:.3f} m, need ≤ {need:.3f} m"
-            if knife is not None:  # low, and through the fruit: the edge's low points within its footprint
-                edge = knife[knife[:, 2] <= z + 0.01, :2]
-                off = float(np.linalg.norm(edge - state["target0"][:2], axis=1).min())
-                if off > state["target_radius"]:
-                    return (f"blade down beside the {step.target}: {off * 100:.1f} cm from its centre "
-                            f"(radius {state['target_radius'] * 100:.1f} cm)")
-            return None
+        if op == "cut":  # a stroke, not a state: did the blade pass low through the fruit at any waypoint
+            reasons = [cut_at(T) for T in [*state.get("tcp_reached", []), ctx.robot.tcp()]]
+            return None if None in reasons else reasons[-1]
         if op == "hang_on":  # the ring's hole at its rest on the peg (the held model at the TCP); hung: the Check
             from skills.hang_geometry import mug_handle, peg_geometry, rest_point
 

@@ -48,6 +48,9 @@ class SkillSpec:
     holds: which role must be in the gripper before the op runs ("tool",
       "target" or None); the canonicaliser inserts `grasp(target=<that id>)`.
     releases: whether the gripper is empty after the op.
+    turns: whether the op's motion is a turn of the held tool (pour tilts the container): the
+      flow's rotation of the tool rows is executed as predicted, not dropped as noise when small
+      against the rigid fit's residual (`ExecuteFlow.rotation_snr`).
     """
 
     name: str
@@ -60,6 +63,7 @@ class SkillSpec:
     region: str | None = None  # default region text for the grasp (e.g. "handle")
     description: str = ""
     aliases: tuple[str, ...] = ()
+    turns: bool = False
 
     def __post_init__(self) -> None:
         if self.kind not in ("single", "o2o"):
@@ -68,6 +72,8 @@ class SkillSpec:
             raise ValueError(f"o2o skill `{self.name}` must list tool_types")
         if self.holds not in (None, "tool", "target"):
             raise ValueError(f"`holds` must be None, 'tool' or 'target', got {self.holds!r}")
+        if self.turns and not (self.kind == "o2o" and self.holds == "tool"):
+            raise ValueError(f"`turns` needs a held tool (kind 'o2o', holds 'tool'), got skill `{self.name}`")
 
     @property
     def needs_tool(self) -> bool:
@@ -113,7 +119,7 @@ for _spec in (
               description="pull the target toward the robot"),
     SkillSpec("pour", "o2o", CONTAINERS + ("plate",), tool_types=CONTAINERS, holds="tool",
               params=(_P("angle_deg", float, 110.0, 45.0, 160.0, help="tilt angle"),),
-              description="tilt the held container over the target container"),
+              turns=True, description="tilt the held container over the target container"),
     SkillSpec("press", "single", ("button",), holds=None,
               description="press the target button down past its switch point"),
     SkillSpec("hang_on", "o2o", ("hook",), tool_types=("mug", "cup", "basket"),

@@ -84,7 +84,7 @@ def test_other_ops_keep_their_orientation():
     ex = _execute(YawLimitedRobot(-40.0))
     ex.op = "pour"
     ex._load()
-    assert all(np.allclose(W[:3, :3], np.eye(3)) for W in ex.waypoints)
+    assert all(np.allclose(W[:3, :3], np.eye(3), atol=1e-6) for W in ex.waypoints)  # float32 Kabsch, no filter
 
 
 def test_a_held_drawer_slides_in_the_horizontal_plane():
@@ -139,3 +139,42 @@ def test_unknown_flow_option_is_bad_input():
     assert _flow_name("keypoint:carry_clearance_m=0.07") == "keypoint"
     with pytest.raises(BadInput, match="no option `foo`"):
         _flow_name("keypoint:foo=1")
+
+
+def test_turning_in_place_is_progress():
+    ex = _execute(YawLimitedRobot(0.0))
+    before = np.eye(4)
+    for deg, moved in ((2.0, False), (6.0, True)):  # the pour turning the hand over the bowl, not moving it
+        T = np.eye(4)
+        T[:3, :3] = Rotation.from_euler("y", deg, degrees=True).as_matrix()
+        T[:3, 3] = [0.005, 0.0, 0.0]
+        ex.starts = [before, T]
+        assert ex._progressed(before) is moved
+    T = np.eye(4)
+    T[:3, 3] = [0.02, 0.0, 0.0]
+    ex.starts = [before, T]
+    assert ex._progressed(before)
+
+
+def _noisy_turn(deg: float = 6.0, noise: float = 0.008):
+    """(Nq, 2, 3): a 4 cm-wide held set turned `deg` about z in place, under flow noise that makes the turn
+    insignificant against the rigid fit's residual (rotation_snr 2)."""
+    rng = np.random.default_rng(1)
+    p0 = rng.uniform(-0.04, 0.04, (96, 3)) + [0.5, 0.0, 0.1]
+    R = Rotation.from_euler("z", deg, degrees=True).as_matrix()
+    p1 = (p0 - p0.mean(0)) @ R.T + p0.mean(0) + rng.normal(0, noise, p0.shape)
+    return np.stack([p0, p1], axis=1).astype(np.float32)
+
+
+@pytest.mark.parametrize("op, turns", [("place", False), ("hang_on", False), ("pour", True)])
+def test_a_pours_small_noisy_turn_is_kept(op, turns):
+    from skills.registry import SKILLS
+
+    assert SKILLS[op].turns is turns
+    ex = _execute(YawLimitedRobot(0.0))
+    ex.op = op
+    ex.get = lambda k: {"flow": _noisy_turn(), "flow_rows": np.arange(96), "T_ee0": np.eye(4),
+                        "/held": "cup", "/held_model": None}[k]
+    ex._load()
+    turn = np.degrees(Rotation.from_matrix(ex.waypoints[-1][:3, :3]).magnitude())
+    assert (turn > 4.0) if turns else (turn == pytest.approx(0.0, abs=1e-6))

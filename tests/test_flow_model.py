@@ -11,7 +11,7 @@ from flow.base import FLOWS, FlowQuery
 from flow.config import DiffusionConfig, FlowConfig, LossConfig, ModelConfig, preset
 from flow.dataset import FlowDataset, TrainView, check_sample, collate, make_synthetic, write_dataset
 from flow.diffusion import Diffusion, make_betas
-from flow.losses import acc_loss, diff_loss, motion_weights, robust, step_loss, total_loss
+from flow.losses import acc_loss, diff_loss, motion_weights, rigid_loss, robust, step_loss, total_loss
 from flow.model.checkpoint import load_checkpoint, save_checkpoint
 from flow.model.network import FlowNet
 from flow.model.pointnext import FeaturePropagation, PointNeXtQuery, farthest_point_sample
@@ -167,6 +167,29 @@ def test_total_loss_combination():
     # ŝ - s = 0.1 · t per coordinate → r = Σ_t 3 (0.1 t)² = 0.03 (1 + 4 + 9)
     assert math.isclose(float(out["acc"]), 0.03 * 14, rel_tol=1e-5)
     assert math.isclose(float(out["loss"]), 0.36 + 2 * 0.09 + 3 * 0.42, rel_tol=1e-5)
+
+
+def test_rigid_loss_scores_the_tool_rows_turn_not_their_translation():
+    # x0 (B=1, Nq=3, m=1, 3): rows 0, 1 are the tool, row 2 the target
+    x0 = torch.zeros(1, 3, 1, 3)
+    tool = torch.tensor([[True, True, False]])
+    shifted = x0 + torch.tensor([0.5, -0.2, 0.1])  # every row off by one translation: nothing to turn
+    assert float(rigid_loss(shifted, x0, tool)) == pytest.approx(0.0, abs=1e-7)
+    turned = x0.clone()
+    turned[0, 0, 0, 0], turned[0, 1, 0, 0] = 0.1, -0.1  # the tool rows apart: errors ±0.1 about their mean
+    turned[0, 2, 0, 0] = 5.0  # a target row's error is not the tool's turn
+    assert float(rigid_loss(turned, x0, tool)) == pytest.approx(0.01, rel=1e-5)  # (0.01 + 0.01) / 2
+    assert float(rigid_loss(turned, x0, torch.zeros(1, 3, dtype=torch.bool))) == 0.0  # no tool rows
+    cfg = LossConfig(lambda_rigid=2.0)
+    out = total_loss(cfg, torch.zeros_like(x0), torch.zeros_like(x0), x0, turned, torch.ones(1), torch.ones(1) * 10,
+                     0.05, roles=torch.tensor([[0, 0, 1]]))
+    base = total_loss(LossConfig(), torch.zeros_like(x0), torch.zeros_like(x0), x0, turned, torch.ones(1),
+                      torch.ones(1) * 10, 0.05)
+    assert float(out["loss"] - base["loss"]) == pytest.approx(2.0 * 0.01, rel=1e-5)
+    with pytest.raises(ValueError, match="roles"):
+        total_loss(cfg, x0, x0, x0, turned, torch.ones(1), torch.ones(1), 0.05)
+    with pytest.raises(ValueError, match="`lambda_rigid` must be"):
+        LossConfig(lambda_rigid=-1.0)
 
 
 # ----------------------------------------------------------------------------- sampling

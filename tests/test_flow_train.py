@@ -175,3 +175,38 @@ def test_drop_clips_by_op_and_episode(tmp_path):
     assert sorted(sub[i]["episode"] for i in range(len(sub))) == sorted(s["episode"] for s in kept)
     with pytest.raises(ValueError, match="drop_clips"):
         TrainConfig(drop_clips="press:(")
+
+
+def _pour_clip(deg: float, toward: bool) -> dict:
+    """A cup (8 points) turned `deg` about x — tipping its top toward +y (`toward`) or −y — with the target
+    (4 points) 20 cm along +y."""
+    rng = np.random.default_rng(3)
+    cup = rng.uniform(-0.03, 0.03, (8, 3)) + [0.5, 0.0, 0.15]
+    c = cup.mean(0)
+    frames = []
+    for t in range(4):
+        a = np.radians(deg) * t / 3 * (-1.0 if toward else 1.0)  # about +x, negative: the top goes to +y
+        R = np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
+        frames.append((cup - c) @ R.T + c)
+    target = np.tile(np.array([0.5, 0.2, 0.02]) + rng.uniform(-0.04, 0.04, (4, 3)), (4, 1, 1)).transpose(1, 0, 2)
+    flow = np.concatenate([np.stack(frames, 1), target]).astype(np.float32)
+    return {"op": "pour", "tool": cup.astype(np.float32), "target": target[:, 0], "flow": flow}
+
+
+def test_pour_clips_turning_back_are_found_and_dropped(tmp_path):
+    from flow.config import TrainConfig
+    from flow.data.phases import dataset_return_clips, pour_turns_back
+    from flow.train import drop_return
+
+    on, back, still = _pour_clip(30.0, True), _pour_clip(30.0, False), _pour_clip(2.0, False)
+    assert not pour_turns_back(on["flow"][:8], on["flow"][8:, 0])  # tipping the opening toward the target
+    assert pour_turns_back(back["flow"][:8], back["flow"][8:, 0])  # turning back upright
+    assert not pour_turns_back(still["flow"][:8], still["flow"][8:, 0])  # < 5°: no turn to speak of
+    other = dict(back, op="place")  # the same motion in another op is kept
+    samples = [on, back, still, other]
+    assert dataset_return_clips(samples).tolist() == [False, True, False, False]
+    kept, n = drop_return(samples, ["pour"])
+    assert n == 1 and [id(s) for s in kept] == [id(on), id(still), id(other)]
+    with pytest.raises(ValueError, match="drop_return_ops"):
+        TrainConfig(drop_return_ops="pour,press")
+

@@ -68,3 +68,12 @@ def test_cut_needs_the_blade_low_and_through_the_fruit():
     assert blade_at(0.5, 0.0, 0.01) is None  # down through the centre
     assert blade_at(0.5, 0.025, 0.01) is None  # off-centre but inside the footprint
     assert "beside" in blade_at(0.5, 0.06, 0.01)  # down next to it
+    # a stroke, not a state: once the blade passed low through the fruit at a waypoint, lifting it after holds
+    T_low = np.eye(4)
+    T_low[:3, 3] = [0.5, 0.0, 0.01]
+    state["tcp_reached"] = [T_low]
+    assert blade_at(0.5, 0.0, 0.08) is None
+    T_beside = T_low.copy()
+    T_beside[1, 3] = 0.06
+    state["tcp_reached"] = [T_beside]  # low only beside it: the current pose's reason is reported
+    assert "blade at" in blade_at(0.5, 0.0, 0.08)

@@ -4,7 +4,8 @@ held object turned; a flow that translates well can still not turn it).
 For up to N clips per op of a dataset split, the rigid rotation (Kabsch, first → last frame) of the
 clip's tool rows in the ground truth and in each checkpoint's prediction (`DiffusionFlow.predict`:
 the mean of its M samples, what the robot executes), in degrees. Same clips, seeds and M for every
-checkpoint.
+checkpoint. For pour also: of the clips tipping the cup on toward the target, how many predictions tip
+it on too (not back upright: `flow.data.phases.pour_turns_back`).
 
   python benchmarks/flow/tool_turn.py --data data/grow/all --split train --per-op 40 \
       --checkpoint shipped=flow/weights/bridgeact_flow.safetensors --checkpoint new=runs/x.safetensors \
@@ -25,6 +26,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 def main(argv: list[str] | None = None) -> int:
     from tqdm import tqdm
 
+    from flow.data.phases import pour_turns_back
     from flow.dataset import FlowDataset, tool_turn_deg
     from flow.model.evaluate import to_query
     from flow.model.predictor import DiffusionFlow
@@ -44,13 +46,21 @@ def main(argv: list[str] | None = None) -> int:
     preds = {name: DiffusionFlow(checkpoint=path, num_threads=1)
              for name, path in (c.split("=", 1) for c in a.checkpoint)}
     rows: dict[str, dict[str, list[float]]] = {o: {"demonstrated": [], **{n: [] for n in preds}} for o in want}
+    # pour: of the clips that tip the cup on toward the target (> 10°, flow.data.phases), how many
+    # predictions tip it on too (> 5°, not back) — a model trained on the way back as well turns either way
+    tips_on: dict[str, list[bool]] = {n: [] for n in preds}
     for o in want:
         for i in tqdm(picks[o], desc=o, leave=False):
             s = {k: (np.asarray(v, np.float32) if k in ("scene", "tool", "target", "flow") else v) for k, v in ds[i].items()}
             nt = len(s["tool"])
-            rows[o]["demonstrated"].append(tool_turn_deg(s["flow"][:nt]))
+            demo = tool_turn_deg(s["flow"][:nt])
+            rows[o]["demonstrated"].append(demo)
+            on = o == "pour" and demo > 10.0 and not pour_turns_back(s["flow"][:nt], s["target"])
             for n, p in preds.items():
-                rows[o][n].append(tool_turn_deg(p.predict(to_query(s), seed=i)[:nt]))
+                f = p.predict(to_query(s), seed=i)
+                rows[o][n].append(tool_turn_deg(f[:nt]))
+                if on:
+                    tips_on[n].append(rows[o][n][-1] > 5.0 and not pour_turns_back(f[:nt], s["target"]))
     table = {o: {k: {"median_deg": round(float(np.median(v)), 1), "p90_deg": round(float(np.percentile(v, 90)), 1)}
                  for k, v in r.items() if v} | {"n": len(r["demonstrated"])} for o, r in rows.items()}
     cols = ["demonstrated", *preds]
@@ -59,9 +69,14 @@ def main(argv: list[str] | None = None) -> int:
     for o, t in table.items():
         if t["n"]:
             print(f"| {o} | {t['n']} | " + " | ".join(f"{t[c]['median_deg']} / {t[c]['p90_deg']}" for c in cols) + " |")
+    pour_on = {n: {"clips": len(v), "tipped_on": int(sum(v))} for n, v in tips_on.items()}
+    if any(v["clips"] for v in pour_on.values()):
+        print("pour clips tipping the cup on toward the target: predictions that tip it on too — " +
+              ", ".join(f"{n} {v['tipped_on']}/{v['clips']}" for n, v in pour_on.items()))
     if a.json:
         with open(a.json, "w") as f:
-            json.dump({"data": a.data, "split": a.split, "checkpoints": a.checkpoint, "per_op": table}, f, indent=1)
+            json.dump({"data": a.data, "split": a.split, "checkpoints": a.checkpoint, "per_op": table,
+                       "pour_tips_on": pour_on}, f, indent=1)
     return 0
 
 

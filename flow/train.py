@@ -221,8 +221,8 @@ def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progr
             losses = compute_losses(model, diffusion, cfg, batch, text, gen)
             optimizer_step(opt, losses["loss"], net.parameters(), tc.grad_clip)
             step += 1
-            rec = {k: float(v.detach()) for k, v in losses.items()}
-            rec["step"] = step
+            rec = {k: float(v.detach()) for k, v in losses.items()}  # "step" is L_step
+            rec["it"] = step  # the optimiser step
             history.append(rec)
             ema = rec["loss"] if ema is None else 0.95 * ema + 0.05 * rec["loss"]
             bar.update(1)

@@ -26,6 +26,8 @@ def test_training_loss_decreases(tmp_path):
     res = train(cfg, samples=_samples(), progress=False)
     loss = [h["loss"] for h in res["history"]]
     assert len(loss) == 200 and res["step"] == 200
+    assert [h["it"] for h in res["history"][:3]] == [1, 2, 3]  # the counter does not overwrite L_step
+    assert all(abs(h["loss"] - (h["diff"] + 0.5 * h["step"] + 0.5 * h["acc"])) < 1e-4 for h in res["history"][:5])
     first, last = np.mean(loss[:20]), np.mean(loss[-20:])
     assert last < 0.5 * first, (first, last)
     net, cfg2, info = load_checkpoint(cfg.train.out)

@@ -16,7 +16,8 @@ from scipy.spatial.transform import Rotation
 
 from grounding.base import GroundingError
 from runtime.spec import Step
-from skills.behaviours import Release, StepBehaviour
+from skills.behaviours import StepBehaviour
+from skills.release import Release
 from skills.context import SkillContext
 from skills.grasp_behaviours import phase_limit_s
 

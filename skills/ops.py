@@ -13,13 +13,14 @@ import py_trees
 
 from grounding.base import GroundingError
 from runtime.spec import Step
-from skills.behaviours import Check, ExecuteFlow, Ground, PredictFlow, Release, Survey, VerifyFlow
+from skills.behaviours import ExecuteFlow, Ground, PredictFlow, Survey, VerifyFlow
 from skills.constraints import DoorArc, slide_in_plane
 from skills.grasp_behaviours import ExecuteGrasp, GraspLost, PlanGrasp
 from skills.contact import PreContact
 from skills.context import SkillContext
 from skills.post_conditions import _hung_check, _observe_region, _post_condition, _Record
 from skills.registry import FACTORIES, register_factory
+from skills.release import Check, Release
 
 
 def _seq(name: str, children: list[py_trees.behaviour.Behaviour]) -> py_trees.composites.Sequence:

@@ -195,11 +195,12 @@ class TrainConfig:
         _check(self.device in ("auto", "cpu", "cuda"), f"`device` must be 'auto', 'cpu' or 'cuda', got {self.device!r}")
         _check(0.0 <= self.op_balance <= 1.0, f"`op_balance` must be in [0, 1], got {self.op_balance}")
         _nonneg("turn_balance", self.turn_balance)
-        from flow.data.phases import RETURN_OPS
+        if self.drop_return_ops:
+            from flow.data.phases import RETURN_OPS
 
-        bad = [o for o in self.drop_return_ops.split(",") if o and o not in RETURN_OPS]
-        _check(not bad, f"`drop_return_ops` must be a comma list of {', '.join(RETURN_OPS)}, got "
-                        f"{self.drop_return_ops!r}")
+            bad = [o for o in self.drop_return_ops.split(",") if o and o not in RETURN_OPS]
+            _check(not bad, f"`drop_return_ops` must be a comma list of {', '.join(RETURN_OPS)}, got "
+                            f"{self.drop_return_ops!r}")
         try:
             re.compile(self.drop_clips)
         except re.error as e:

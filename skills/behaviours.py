@@ -336,7 +336,7 @@ class ExecuteFlow(StepBehaviour):
             if not r.motion_done(tol_m=0.01) and not blocked:
                 return Status.RUNNING
             self.state["blocked"] = blocked  # the post-condition may read it (a drawer pushed to its stop)
-            self.state.setdefault("tcp_reached", []).append(r.tcp())  # T_world_ee at each waypoint: a cut is a stroke
+            self.state["tcp_reached"].append(r.tcp())  # T_world_ee at each waypoint: a cut is a stroke
             if blocked:  # contact stops the hand short of the waypoint: re-observe and re-plan
                 self.ctx.event(self.step, f"waypoint {self.i + 1} not reached in {self.waypoint_timeout_s:g} s")
                 self.i = len(self.waypoints) - 1

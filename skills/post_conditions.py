@@ -7,6 +7,7 @@ from typing import Callable
 
 import numpy as np
 import py_trees
+from scipy.spatial.transform import Rotation
 
 from grounding.base import GroundingError
 from runtime.spec import Step
@@ -114,12 +115,13 @@ def _post_condition(op: str, ctx: SkillContext, step: Step, state: dict) -> Call
             return None if z <= need else f"pad at {z:.3f} m, need ≤ {need:.3f} m"
         if op == "pour":  # the held container's tilt: the hand's turn since the step's start (upright)
             R = state["T_ee0"][:3, :3].T @ ctx.robot.tcp()[:3, :3]
-            tilt = float(np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))))
+            tilt = float(np.degrees(Rotation.from_matrix(R).magnitude()))
             need = float(p.get("angle_deg", 110.0)) - 20.0
             return None if tilt >= need else f"tilted {tilt:.0f}°, need ≥ {need:.0f}°"
         if op == "cut":  # a stroke, not a state: did the blade pass low through the fruit at any waypoint
-            reasons = [cut_at(T) for T in [*state.get("tcp_reached", []), ctx.robot.tcp()]]
-            return None if None in reasons else reasons[-1]
+            if any(cut_at(T) is None for T in state.get("tcp_reached", [])):
+                return None
+            return cut_at(ctx.robot.tcp())
         if op == "hang_on":  # the ring's hole at its rest on the peg (the held model at the TCP); hung: the Check
             from skills.hang_geometry import mug_handle, peg_geometry, rest_point
 

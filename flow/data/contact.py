@@ -84,8 +84,6 @@ def snap_episode(samples: list[dict[str, Any]], ops: Sequence[str], max_gap_m: f
     return shift
 
 
-
-
 def snap_dataset(src: str | os.PathLike, out: str | os.PathLike, ops: Sequence[str] = ("press",),
                  max_gap_m: float = 0.015, progress: bool = True, compress: bool = False) -> dict[str, Any]:
     """A built dataset → OUT: shards holding a snapped episode rewritten (zip-compressed with `compress`:

@@ -48,30 +48,14 @@ def pour_turns_back(tool_flow: np.ndarray, target0: np.ndarray, min_turn_deg: fl
     return bool(rv[:2] @ forward < 0)
 
 
-def return_clips(ops: Sequence[str], flows: Sequence[np.ndarray], n_tool: Sequence[int],
-                 which: Sequence[str] = RETURN_OPS) -> np.ndarray:
-    """(N,) bool: the clips of `which` ops that show the way back (rules in the module docstring).
-
-    flows[i] (Nq, T, 3) with its first n_tool[i] rows the tool's."""
+def dataset_return_clips(ds: Any, which: Sequence[str] = RETURN_OPS) -> np.ndarray:
+    """(N,) bool over a FlowDataset split or a list of sample dicts: the clips of `which` ops that show
+    the way back (rules in the module docstring). Only those ops' clips are read in full."""
+    ops = ds.ops() if hasattr(ds, "ops") else [str(s["op"]) for s in ds]
     out = np.zeros(len(ops), bool)
     for i, o in enumerate(ops):
-        if o not in which or o not in RETURN_OPS:
-            continue
-        f, nt = np.asarray(flows[i]), int(n_tool[i])
-        out[i] = pour_turns_back(f[:nt], f[nt:, 0])
-    return out
-
-
-def dataset_return_clips(ds: Any, which: Sequence[str] = RETURN_OPS) -> np.ndarray:
-    """`return_clips` over a FlowDataset split or a list of sample dicts."""
-    ops = ds.ops() if hasattr(ds, "ops") else [str(s["op"]) for s in ds]
-    flows, nts = [], []
-    for i, o in enumerate(ops):  # only the ops asked about are read in full
-        if o in which:
+        if o in which and o in RETURN_OPS:
             s = ds[i]
-            flows.append(np.asarray(s["flow"]))
-            nts.append(len(s["tool"]))
-        else:
-            flows.append(np.zeros((1, 2, 3)))
-            nts.append(1)
-    return return_clips(ops, flows, nts, which=which)
+            f, nt = np.asarray(s["flow"]), len(s["tool"])  # (Nq, T, 3), the first nt rows the tool's
+            out[i] = pour_turns_back(f[:nt], f[nt:, 0])
+    return out

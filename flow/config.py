@@ -185,6 +185,11 @@ class TrainConfig:
     # ops whose clips of the way back after the act are left out (flow/data/phases.py: a pour turning
     # the cup back upright — the runtime's retreat does that): "pour"; "" keeps them
     drop_return_ops: str = ""
+    # clips drawn `boost`× as often (on top of op_balance / turn_balance): a regular expression matched
+    # (re.search) against "<op>:<episode>", e.g. the perturbed demonstrations of `data record --perturb`
+    # ("^cut:cut_5000_"), whose corrections are a few clips per episode. "" boosts none.
+    boost_clips: str = ""
+    boost: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("steps", "batch_size", "n_scene", "n_query", "log_every"):
@@ -201,10 +206,12 @@ class TrainConfig:
             bad = [o for o in self.drop_return_ops.split(",") if o and o not in RETURN_OPS]
             _check(not bad, f"`drop_return_ops` must be a comma list of {', '.join(RETURN_OPS)}, got "
                             f"{self.drop_return_ops!r}")
-        try:
-            re.compile(self.drop_clips)
-        except re.error as e:
-            raise ValueError(f"`drop_clips` must be a regular expression, got {self.drop_clips!r} ({e})") from None
+        _pos("boost", self.boost)
+        for name in ("drop_clips", "boost_clips"):
+            try:
+                re.compile(getattr(self, name))
+            except re.error as e:
+                raise ValueError(f"`{name}` must be a regular expression, got {getattr(self, name)!r} ({e})") from None
 
 
 @dataclass

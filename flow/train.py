@@ -64,14 +64,20 @@ def op_weights(samples: Any, balance: float) -> torch.Tensor:
     return torch.tensor([counts[o] ** -balance for o in ops], dtype=torch.double)
 
 
+def clip_keys(samples: Any) -> list[str]:
+    """"<op>:<episode>" per sample (what drop_clips / boost_clips match)."""
+    if hasattr(samples, "column"):
+        return [f"{o}:{e}" for o, e in zip(samples.column("op"), samples.column("episode"))]
+    return [f"{s['op']}:{s.get('episode', '')}" for s in samples]
+
+
 def drop_clips(samples: Any, pattern: str) -> tuple[Any, int]:
     """Samples whose "<op>:<episode>" does not match `pattern` (re.search), and how many were left out."""
     rx = re.compile(pattern)
-    if hasattr(samples, "column"):
-        keep = [not rx.search(f"{o}:{e}") for o, e in zip(samples.column("op"), samples.column("episode"))]
+    keep = [not rx.search(k) for k in clip_keys(samples)]
+    if hasattr(samples, "subset"):
         return samples.subset(keep), keep.count(False)
-    kept = [s for s in samples if not rx.search(f"{s['op']}:{s.get('episode', '')}")]
-    return kept, len(samples) - len(kept)
+    return [s for s, k in zip(samples, keep) if k], keep.count(False)
 
 
 def drop_return(samples: Any, ops: Sequence[str]) -> tuple[Any, int]:
@@ -82,6 +88,12 @@ def drop_return(samples: Any, ops: Sequence[str]) -> tuple[Any, int]:
     if hasattr(samples, "subset"):
         return samples.subset((~back).tolist()), int(back.sum())
     return [s for s, b in zip(samples, back) if not b], int(back.sum())
+
+
+def boost_weights(samples: Any, pattern: str, boost: float) -> torch.Tensor:
+    """(N,) sampling weight factors: `boost` for clips whose "<op>:<episode>" matches `pattern`, else 1."""
+    rx = re.compile(pattern)
+    return torch.tensor([boost if rx.search(k) else 1.0 for k in clip_keys(samples)], dtype=torch.double)
 
 
 def turn_weights(samples: Any, balance: float) -> torch.Tensor:
@@ -186,10 +198,17 @@ def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progr
     view = TrainView(samples, tc.n_scene, tc.n_query, cfg.diffusion.disp_scale, seed=tc.seed + 7919 * rank + step)
     if world > 1:
         sampler: Any = DistributedSampler(view, num_replicas=world, rank=rank, shuffle=True, seed=tc.seed, drop_last=True)
-    elif tc.op_balance > 0 or tc.turn_balance > 0:  # rare ops (press, push) / turning clips drawn more often
+    elif tc.op_balance > 0 or tc.turn_balance > 0 or tc.boost_clips:  # rare ops / turning / boosted clips more often
         weights = op_weights(samples, tc.op_balance)
         if tc.turn_balance > 0:
             weights = weights * turn_weights(samples, tc.turn_balance)
+        if tc.boost_clips:
+            boosted = boost_weights(samples, tc.boost_clips, tc.boost)
+            weights = weights * boosted
+            if rank == 0 and progress:
+                n = int((boosted != 1.0).sum())
+                print(f"[flow.train] boost_clips={tc.boost_clips!r}: {n} clips drawn {tc.boost:g}x as often",
+                      file=sys.stderr)
         sampler = WeightedRandomSampler(weights, num_samples=len(view), replacement=True,
                                         generator=torch.Generator().manual_seed(tc.seed + step))
     else:

@@ -383,6 +383,9 @@ class RecordOptions:
     shadow: bool = False  # moving shadows are texture that LK follows: off by default
     depth_noise_mm: float = 0.0
     max_time_s: float | None = None  # cap the demonstration's sim time
+    # fraction of demonstrations whose script first pushes the tool off course and records the
+    # correction (scripts with a perturbed approach: cut, hang_on); the push itself is stored as a skip window
+    perturb: float = 0.0
 
     def __post_init__(self) -> None:
         if TICK_HZ % self.fps != 0 or self.fps < 10:
@@ -390,6 +393,8 @@ class RecordOptions:
         for c in self.cameras:
             if camera_mode(c) not in CAMERA_MODES:
                 raise ValueError(f"camera mode `{c}` unknown; use {', '.join(CAMERA_MODES)}")
+        if not 0.0 <= self.perturb <= 1.0:
+            raise ValueError(f"`perturb` must be a fraction in [0, 1], got {self.perturb}")
         if not (32 <= self.width <= 1920 and 32 <= self.height <= 1080):
             raise ValueError(f"resolution {self.width}x{self.height} out of range (32..1920 x 32..1080)")
         if self.n_instances < 3:
@@ -456,11 +461,15 @@ def record_one(op: str, scenario: str, index: int, seed: int, opts: RecordOption
     name = f"{op}_{seed:04d}_{index:05d}"
     writers: dict[str, EpisodeWriter] = {}
     state: dict[str, Any] = {}
+    prng = np.random.default_rng(np.random.SeedSequence([seed, _h(op) % 2**31, index, 1]))  # its own stream
+    perturb = {"rng": prng, "skip": []} if opts.perturb > 0 and prng.random() < opts.perturb else None
     every = TICK_HZ // opts.fps
     obj_ids = [o.id for o in scn.objects]
 
     def on_tick(world, tick: int) -> None:
         if "parts" not in state:
+            if perturb is not None:
+                world.demo_perturb = perturb  # read by the scripts with a perturbed approach
             parts, instances = build_parts(world, obj_ids)
             state["parts"], state["instances"] = parts, instances
             tex_seed = int(rng.integers(0, 2**20))
@@ -523,6 +532,7 @@ def record_one(op: str, scenario: str, index: int, seed: int, opts: RecordOption
             "object_instances": inst_names, "split": str(split), "fps": opts.fps,
             "instances": {str(k): v for k, v in instances.items()},
             "segments": _segments(result, 0.0), "success": ok,
+            "skip": [[round(a - state["t0"], 3), round(b - state["t0"], 3)] for a, b in (perturb or {}).get("skip", [])],
             "source": {"simulator": "pybullet", "scenario": Path(scenario).name, "policy": policy,
                        "embodiment": embodiment, "seed": run_seed, "recorder_seed": seed, "index": index}}
     if not ok and not opts.keep_failed:

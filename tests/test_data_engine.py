@@ -148,3 +148,26 @@ def test_merge_keeps_split_and_samples(episodes, tmp_path):
     for k, idx in man_a["split"].items():
         assert man_m["split"][k] == idx + [i + len(a) for i in idx]
     assert main(["merge", str(tmp_path / "nothing"), "--out", str(tmp_path / "m2")]) == 2
+
+
+def test_build_drops_clips_over_a_perturbation_window(episodes, tmp_path):
+    """`data record --perturb` stores the scripted push off course as meta["skip"]; no clip overlapping it is
+    built (the correction after it is)."""
+    from runtime.record import RecordOptions
+
+    src = next(p for p in list_episodes(episodes) if p.name.endswith("_static"))
+    base, _ = build_episode(src, BuildConfig())
+    dst = tmp_path / "pushed"
+    shutil.copytree(src, dst)
+    meta = json.loads((dst / "meta.json").read_text())
+    ts = sorted(s["t0_s"] for s in base)
+    a, b = ts[len(ts) // 2], ts[len(ts) // 2] + 0.2
+    meta["skip"] = [[a, b]]
+    (dst / "meta.json").write_text(json.dumps(meta))
+    samples, st = build_episode(dst, BuildConfig())
+    clip_s = BuildConfig().clip_s
+    assert samples and len(samples) < len(base)
+    assert all(not (s["t0_s"] < b and a < s["t0_s"] + clip_s) for s in samples)
+    assert sum(v for k, v in st["dropped"].items() if "perturbation" in k) >= 1
+    with pytest.raises(ValueError, match="perturb"):
+        RecordOptions(out="x", perturb=1.5)

@@ -160,6 +160,7 @@ def test_init_warm_start_adds_role_offset_without_changing_the_model(tmp_path):
     assert float(res["net"].offset_embed.weight.detach().abs().sum()) > 0  # it trains
 
 
+
 def test_drop_clips_by_op_and_episode(tmp_path):
     from flow.config import TrainConfig
     from flow.dataset import FlowDataset
@@ -177,6 +178,26 @@ def test_drop_clips_by_op_and_episode(tmp_path):
     assert sorted(sub[i]["episode"] for i in range(len(sub))) == sorted(s["episode"] for s in kept)
     with pytest.raises(ValueError, match="drop_clips"):
         TrainConfig(drop_clips="press:(")
+
+
+def test_boost_clips_weights_matching_episodes(tmp_path):
+    from flow.config import TrainConfig
+    from flow.dataset import FlowDataset
+    from flow.train import boost_weights
+
+    syn = _samples(6)
+    for i, s in enumerate(syn):
+        s["op"], s["episode"] = ("cut", "press")[i % 2], f"{('cut', 'press')[i % 2]}_{5000 if i < 3 else 800}_{i}"
+    want = [4.0 if s["op"] == "cut" and "_5000_" in s["episode"] else 1.0 for s in syn]
+    assert boost_weights(syn, "^cut:cut_5000_", 4.0).tolist() == want == [4.0, 1.0, 4.0, 1.0, 1.0, 1.0]
+    write_dataset(syn, str(tmp_path / "ds"), shard_size=4)
+    ds = FlowDataset(str(tmp_path / "ds"), None)
+    got = {ds[i]["episode"]: w for i, w in enumerate(boost_weights(ds, "^cut:cut_5000_", 4.0).tolist())}
+    assert got == {s["episode"]: w for s, w in zip(syn, want)}
+    with pytest.raises(ValueError, match="boost"):
+        TrainConfig(boost=0.0)
+    with pytest.raises(ValueError, match="boost_clips"):
+        TrainConfig(boost_clips="cut:(")
 
 
 def _pour_clip(deg: float, toward: bool) -> dict:

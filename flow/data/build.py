@@ -275,9 +275,13 @@ def build_episode(path: str | os.PathLike, cfg: BuildConfig, provenance: bool = 
         key = re.sub(r"\d+", "N", why)
         stats["dropped"][key] = stats["dropped"].get(key, 0) + 1
 
+    skip = [(float(a), float(b)) for a, b in ep.meta.get("skip") or []]  # a scripted push off course
     for s in range(0, ep.n_frames - span, sf):
         stats["clips"] += 1
         c.forget_before(s)
+        if any(a < float(ep.times[s + span]) and float(ep.times[s]) < b for a, b in skip):
+            drop("overlaps a perturbation (the push, not the demonstrator's motion)")
+            continue
         keys = [s + dtf * j for j in range(cfg.horizon)]
         ct = clip_task(ep, task, float(ep.times[s]) + cfg.clip_s / 2)
         tgt_ids, tool_ids = c.ids_of(ct["target_id"]), c.ids_of(ct["tool_id"])

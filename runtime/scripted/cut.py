@@ -1,5 +1,14 @@
 """cut: bring the held knife's blade over the fruit, blade plane through its centre
-(across a banana), and saw down through it to the table, then lift."""
+(across a banana), and saw down through it to the table, then lift.
+
+Perturbed approach (the data engine's `data record --perturb P`, which sets
+`world.demo_perturb`): the blade is first pushed off course, 2.5–5 cm beside the
+fruit's centre across the blade plane and anywhere from 4 cm above the fruit's top
+to 40 % of its height below it, then the demonstrator corrects (up and over the
+centre) and cuts as usual. The push's time window goes to `demo_perturb["skip"]`:
+the recorder stores it and `data build` keeps no clip that overlaps it, so the flow
+model learns the correction from such states, never the push (DART-style).
+"""
 from __future__ import annotations
 
 import numpy as np
@@ -49,6 +58,15 @@ def script(sc: ScriptContext, step: Step, i: int):
         return G @ np.linalg.inv(T_ee_bl)
 
     top = fhi[2]
+    pert = getattr(sc.world, "demo_perturb", None)
+    if pert is not None:
+        rng = pert["rng"]
+        G = tcp_for(top + rng.uniform(-0.4 * (fhi[2] - flo[2]), 0.04))
+        G[:3, 3] += R_bl[:, 1] * rng.choice([-1.0, 1.0]) * rng.uniform(0.025, 0.05)  # across the blade plane
+        t_push = sc.world.sim_time
+        yield Move(G, speed=0.5)
+        pert["skip"].append((t_push, sc.world.sim_time))
+        yield Move(tcp_for(top + 0.03), speed=0.3)  # the correction: up and over the centre
     yield Move(tcp_for(top + 0.05), speed=0.5)
     yield Move(tcp_for(top + 0.015), speed=0.3)
     table = 0.003

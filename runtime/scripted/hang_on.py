@@ -4,6 +4,13 @@ The mug is turned about the vertical so the ring's hole axis lies along the peg,
 brought past the peg's tip (above the stopper), slid toward the post, lowered
 until the ring's top bar rests on the peg, then swung about the peg into its
 hanging pose (so it does not swing when let go), released, and the hand backs off.
+
+Perturbed approach (the data engine's `data record --perturb P`, which sets
+`world.demo_perturb`): before the approach the mug is first pushed off course —
+either near the point beyond the peg's tip with its handle turned 15–45° wrong (or
+not turned at all), or low beside the peg at its tip (the ring missed the peg) —
+and the demonstrator corrects from there. The push's time window goes to
+`demo_perturb["skip"]`, so `data build` keeps the correction and not the push.
 """
 from __future__ import annotations
 
@@ -50,9 +57,9 @@ def script(sc: ScriptContext, step: Step, i: int):
     hole = (Hh @ np.array([*mb.state["hole_local"], 1.0]))[:3]
     T_ee_hole = np.linalg.inv(sc.robot.tcp()) @ np.r_[hole, 1.0]
 
-    def tcp_for(hole_goal: np.ndarray) -> np.ndarray:
+    def tcp_for(hole_goal: np.ndarray, yaw_err: float = 0.0) -> np.ndarray:
         T = T_now.copy()
-        T[:3, :3] = _rz(angs[k])[:3, :3] @ T_now[:3, :3]
+        T[:3, :3] = _rz(angs[k] + yaw_err)[:3, :3] @ T_now[:3, :3]
         T[:3, 3] = hole_goal - T[:3, :3] @ T_ee_hole[:3]
         return T
 
@@ -60,6 +67,9 @@ def script(sc: ScriptContext, step: Step, i: int):
     # Threading height: the ring's top bar clears the tip stopper, its bottom bar the peg.
     z_in = P[2, 3] + (hb.state["stopper_h"] - peg_top) / 2
     beyond = tip + e * 0.04
+    pert = getattr(sc.world, "demo_perturb", None)
+    if pert is not None:
+        yield from _push_off_course(sc, pert, tcp_for, tip, beyond, e, z_in, angs[k])
     yield Move(tcp_for(np.array([beyond[0], beyond[1], z_in + 0.05])), speed=0.6)
     yield Move(tcp_for(np.array([beyond[0], beyond[1], z_in])), speed=0.4)
     on = tip - e * min(0.04, 0.4 * L)
@@ -86,3 +96,24 @@ def script(sc: ScriptContext, step: Step, i: int):
     yield Wait(0.5)
     if sc.world.contacts(mug, hb.body, hb.parts["peg"]) == 0:
         raise ScriptFailure(f"`{mug}` is not on the peg of `{hook}`")
+
+
+def _push_off_course(sc: ScriptContext, pert: dict, tcp_for, tip: np.ndarray, beyond: np.ndarray, e: np.ndarray,
+                     z_in: float, turn: float):
+    """The perturbed approach (module note): the push, its window recorded in pert["skip"]."""
+    rng = pert["rng"]
+    across = np.cross([0.0, 0.0, 1.0], e)
+    side = float(rng.choice([-1.0, 1.0]))
+    t_push = sc.world.sim_time
+    if rng.random() < 0.5:  # near the point beyond the tip, the handle turned wrong or not at all
+        goal = beyond + across * side * rng.uniform(0.015, 0.04) + e * rng.uniform(-0.02, 0.02)
+        goal[2] = z_in + rng.uniform(-0.02, 0.06)
+        yaw_err = -turn if rng.random() < 0.4 else float(rng.choice([-1.0, 1.0]) * np.radians(rng.uniform(15, 45)))
+        yield Move(tcp_for(goal, yaw_err), speed=0.6, tol=0.01, timeout=4.0)
+    else:  # low beside the peg at its tip: the ring missed it
+        goal = tip - e * rng.uniform(-0.02, 0.04) + across * side * rng.uniform(0.015, 0.03)
+        yaw_err = float(np.radians(rng.uniform(-20, 20)))
+        yield Move(tcp_for(np.array([goal[0], goal[1], z_in + 0.06]), yaw_err), speed=0.6, tol=0.01, timeout=4.0)
+        goal[2] = z_in - rng.uniform(0.01, 0.04)
+        yield Move(tcp_for(goal, yaw_err), speed=0.4, tol=0.01, timeout=3.0)
+    pert["skip"].append((t_push, sc.world.sim_time))

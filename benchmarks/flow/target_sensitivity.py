@@ -1,0 +1,113 @@
+"""Does the tool's predicted motion follow the target? (issue 6: cut and hang_on need the tool brought
+to where the target is, to about a centimetre.)
+
+For N clips of an op, each checkpoint predicts the clip as recorded and again with the target moved by
+`--shift` metres along world x and along world y: the target queries, their flow rows and the scene points
+within 2 cm of a target query and not within 2 cm of a tool query all move (the 32 target queries do not
+cover the object, so a few of its scene points may stay behind: a lower bound on what a model could see). Reported per checkpoint: how far the tool rows' mean predicted
+displacement (first → last frame) changed, as a fraction of the shift (1: the tool follows the target
+fully; 0: it ignores where the target is). Same clips, seeds and M for every checkpoint.
+
+Also, on clips that start right after a perturbation of `data record --perturb` (the correction: the
+episode folders' meta.json `skip` windows), how much of the demonstrated horizontal correction the
+prediction makes (`--episodes` folder).
+
+  python benchmarks/flow/target_sensitivity.py --data data/c12/ds --episodes data/c12/ep --op cut \
+      --checkpoint stage10=runs/flow10/p10.safetensors --checkpoint new=runs/x.safetensors --json out.json
+"""
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+
+
+def _arrays(s: dict) -> dict:
+    return {k: (np.asarray(v, np.float32) if k in ("scene", "tool", "target", "flow") else v) for k, v in s.items()}
+
+
+def _moved_target(s: dict, shift: np.ndarray) -> dict:
+    """The clip with its target (queries, flow rows, nearby scene points) moved by shift (3,)."""
+    nt = len(s["tool"])
+    sc = s["scene"].copy()
+    d_target = np.linalg.norm(sc[:, None, :3] - s["target"][None], axis=2).min(1)
+    d_tool = np.linalg.norm(sc[:, None, :3] - s["tool"][None], axis=2).min(1)
+    near = (d_target < 0.02) & (d_tool >= 0.02)
+    sc[near, :3] += shift
+    return dict(s, scene=sc, target=s["target"] + shift, flow=np.concatenate([s["flow"][:nt], s["flow"][nt:] + shift]))
+
+
+def _tool_disp(flow: np.ndarray, nt: int) -> np.ndarray:
+    return flow[:nt, -1].mean(0) - flow[:nt, 0].mean(0)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from tqdm import tqdm
+
+    from flow.dataset import FlowDataset
+    from flow.model.evaluate import to_query
+    from flow.model.predictor import DiffusionFlow
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--data", required=True)
+    ap.add_argument("--split", default="train")
+    ap.add_argument("--op", default="cut")
+    ap.add_argument("--n", type=int, default=30)
+    ap.add_argument("--shift", type=float, default=0.04)
+    ap.add_argument("--episodes", default=None, help="the episode folders (meta.json skip windows): correction clips")
+    ap.add_argument("--checkpoint", action="append", required=True, metavar="NAME=PATH")
+    ap.add_argument("--json")
+    a = ap.parse_args(argv)
+    ds = FlowDataset(a.data, a.split)
+    ops = np.array(ds.ops())
+    idx = np.random.default_rng(0).permutation(np.flatnonzero(ops == a.op))[: a.n]
+    preds = {n: DiffusionFlow(checkpoint=p, num_threads=2) for n, p in (c.split("=", 1) for c in a.checkpoint)}
+    follow: dict[str, list[float]] = {n: [] for n in preds}
+    for i in tqdm(idx, desc="shifted target", leave=False):
+        s = _arrays(ds[int(i)])
+        nt = len(s["tool"])
+        for n, p in preds.items():
+            base = _tool_disp(p.predict(to_query(s), seed=1), nt)
+            for axis in (0, 1):
+                shift = np.zeros(3, np.float32)
+                shift[axis] = a.shift
+                moved = _tool_disp(p.predict(to_query(_moved_target(s, shift)), seed=1), nt)
+                follow[n].append(float((moved - base) @ shift / a.shift ** 2))
+    out: dict = {"data": a.data, "split": a.split, "op": a.op, "clips": len(idx), "shift_m": a.shift,
+                 "follow_fraction": {n: {"median": round(float(np.median(v)), 3), "mean": round(float(np.mean(v)), 3)}
+                                     for n, v in follow.items()}}
+    print(f"{a.op}: tool motion change / target shift ({a.shift * 100:g} cm in x and in y, {len(idx)} clips): " +
+          ", ".join(f"{n} median {v['median']:.2f}" for n, v in out["follow_fraction"].items()))
+    if a.episodes:
+        skip = {os.path.basename(os.path.dirname(f)): json.load(open(f)).get("skip") or []
+                for f in glob.glob(os.path.join(a.episodes, "*", "meta.json"))}
+        eps, t0 = ds.column("episode"), ds.column("t0_s")
+        corr = [k for k in range(len(ds)) if ops[k] == a.op and skip.get(str(eps[k]))
+                and skip[str(eps[k])][0][1] - 0.01 <= float(t0[k]) < skip[str(eps[k])][0][1] + 0.5][: a.n]
+        made: dict[str, list[float]] = {n: [] for n in preds}
+        for k in tqdm(corr, desc="corrections", leave=False):
+            s = _arrays(ds[k])
+            nt = len(s["tool"])
+            g = _tool_disp(s["flow"], nt)[:2]
+            if np.linalg.norm(g) < 0.01:
+                continue
+            for n, p in preds.items():
+                made[n].append(float(_tool_disp(p.predict(to_query(s), seed=k), nt)[:2] @ g / (g @ g)))
+        out["correction_made"] = {n: {"clips": len(v), "median": round(float(np.median(v)), 3) if v else None}
+                                  for n, v in made.items()}
+        print(f"{a.op}: share of the demonstrated horizontal correction predicted (clips right after a push): " +
+              ", ".join(f"{n} median {v['median']} ({v['clips']} clips)" for n, v in out["correction_made"].items()))
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(out, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -4,11 +4,16 @@ Ticks the tree at a fixed rate (default 20 Hz) while physics runs at 240 Hz
 between ticks. The whole plan is wrapped in a sim-time timeout from the
 scenario's `limits.time_s`. The result JSON (CONTRACTS §4) is produced also
 when a step fails, an exception escapes a behaviour, or the run is
-interrupted (Ctrl-C).
+interrupted (Ctrl-C). Ctrl-C is taken between ticks: while the tree runs, SIGINT only
+sets a flag that the loop reads before the next tick (a KeyboardInterrupt raised at an
+arbitrary point can land in a finaliser, which Python reports and swallows, and the run
+goes on); a second Ctrl-C interrupts at once.
 """
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -41,6 +46,29 @@ class RunOptions:
         if self.seed < 0:
             raise ValueError(f"`seed` must be ≥ 0, got {self.seed}")
 
+
+
+class _CtrlC:
+    """SIGINT between ticks (module note): `requested` turns True on the first Ctrl-C, the second raises
+    KeyboardInterrupt. Installed only from the main thread (signal handlers live there)."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: Any = None
+
+    def install(self) -> None:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._on_sigint)
+
+    def restore(self) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
+
+    def _on_sigint(self, signum: int, frame: Any) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
 
 
 def _step_nodes(root: py_trees.composites.Sequence) -> list[py_trees.behaviour.Behaviour]:
@@ -98,8 +126,12 @@ def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, A
     substeps = max(1, int(round(240.0 / opts.tick_hz)))
     tick = 0
     interrupted = error = None
+    ctrl_c = _CtrlC()
+    ctrl_c.install()
     try:
         while True:
+            if ctrl_c.requested:
+                raise KeyboardInterrupt
             tracer.set_time(tick, world.sim_time)
             root.tick_once()
             for i, n in enumerate(nodes):
@@ -131,6 +163,7 @@ def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, A
     except Exception as e:  # noqa: BLE001 - a crashing behaviour still yields a result
         error = f"{type(e).__name__}: {e}"
     finally:
+        ctrl_c.restore()
         root.stop(Status.INVALID) if root.status == Status.RUNNING else None
         world.settle(1.0) if interrupted is None else None
         for i, (s, n) in enumerate(zip(steps, nodes)):

@@ -42,3 +42,26 @@ def test_task_time_limit_fails_the_running_step(root):
     assert "timed out" in r["failure"]["reason"] and "limits.time_s" in r["failure"]["reason"]
     assert [s["status"] for s in r["steps"]] == ["FAILURE", "NOT_RUN"]
     assert 1.5 <= r["sim_time_s"] <= 3.0
+
+
+def test_ctrl_c_is_taken_between_ticks():
+    """The first SIGINT only sets a flag the tick loop reads (a KeyboardInterrupt raised inside a finaliser
+    would be swallowed); the second raises at once; restore() puts the previous handler back."""
+    import os
+    import signal
+
+    import pytest
+
+    from runtime.executor import _CtrlC
+
+    before = signal.getsignal(signal.SIGINT)
+    c = _CtrlC()
+    c.install()
+    try:
+        os.kill(os.getpid(), signal.SIGINT)
+        assert c.requested
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)
+    finally:
+        c.restore()
+    assert signal.getsignal(signal.SIGINT) is before

@@ -14,6 +14,8 @@ and the demonstrator corrects from there. The push's time window goes to
 """
 from __future__ import annotations
 
+from typing import Callable, Iterator
+
 import numpy as np
 
 from runtime.scripted.core import (Gripper, Move, ScriptContext, ScriptFailure, Wait, aabb, offset, part,
@@ -98,8 +100,8 @@ def script(sc: ScriptContext, step: Step, i: int):
         raise ScriptFailure(f"`{mug}` is not on the peg of `{hook}`")
 
 
-def _push_off_course(sc: ScriptContext, pert: dict, tcp_for, tip: np.ndarray, beyond: np.ndarray, e: np.ndarray,
-                     z_in: float, turn: float):
+def _push_off_course(sc: ScriptContext, pert: dict, tcp_for: Callable[[np.ndarray, float], np.ndarray],
+                     tip: np.ndarray, beyond: np.ndarray, e: np.ndarray, z_in: float, turn: float) -> Iterator[Move]:
     """The perturbed approach (module note): the push, its window recorded in pert["skip"]."""
     rng = pert["rng"]
     across = np.cross([0.0, 0.0, 1.0], e)

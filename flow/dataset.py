@@ -33,6 +33,11 @@ STR_KEYS = ("text", "op", "episode", "object_instance")
 Sample = dict[str, Any]
 
 
+def float32_sample(s: Sample) -> Sample:
+    """A sample with its arrays (scene, tool, target, flow) as float32 (a shard may store the scene as float16)."""
+    return {k: (np.asarray(v, np.float32) if k in ("scene", "tool", "target", "flow") else v) for k, v in s.items()}
+
+
 def check_sample(s: Sample) -> None:
     nq = len(s["tool"]) + len(s["target"])
     f = s["flow"]

@@ -160,7 +160,6 @@ def test_init_warm_start_adds_role_offset_without_changing_the_model(tmp_path):
     assert float(res["net"].offset_embed.weight.detach().abs().sum()) > 0  # it trains
 
 
-
 def test_drop_clips_by_op_and_episode(tmp_path):
     from flow.config import TrainConfig
     from flow.dataset import FlowDataset

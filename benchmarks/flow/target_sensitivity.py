@@ -4,8 +4,8 @@ to where the target is, to about a centimetre.)
 For N clips of an op, each checkpoint predicts the clip as recorded and again with the target moved by
 `--shift` metres along world x and along world y: the target queries, their flow rows and the scene points
 within 2 cm of a target query and not within 2 cm of a tool query all move (the 32 target queries do not
-cover the object, so a few of its scene points may stay behind: a lower bound on what a model could see). Reported per checkpoint: how far the tool rows' mean predicted
-displacement (first → last frame) changed, as a fraction of the shift (1: the tool follows the target
+cover the object, so a few of its scene points may stay behind: a lower bound on what a model could
+see). Reported per checkpoint: how far the tool rows' mean predicted displacement (first → last frame) changed, as a fraction of the shift (1: the tool follows the target
 fully; 0: it ignores where the target is). Same clips, seeds and M for every checkpoint.
 
 Also, on clips that start right after a perturbation of `data record --perturb` (the correction: the
@@ -28,10 +28,6 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 
 
-def _arrays(s: dict) -> dict:
-    return {k: (np.asarray(v, np.float32) if k in ("scene", "tool", "target", "flow") else v) for k, v in s.items()}
-
-
 def _moved_target(s: dict, shift: np.ndarray) -> dict:
     """The clip with its target (queries, flow rows, nearby scene points) moved by shift (3,)."""
     nt = len(s["tool"])
@@ -50,7 +46,7 @@ def _tool_disp(flow: np.ndarray, nt: int) -> np.ndarray:
 def main(argv: list[str] | None = None) -> int:
     from tqdm import tqdm
 
-    from flow.dataset import FlowDataset
+    from flow.dataset import FlowDataset, float32_sample
     from flow.model.evaluate import to_query
     from flow.model.predictor import DiffusionFlow
 
@@ -70,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
     preds = {n: DiffusionFlow(checkpoint=p, num_threads=2) for n, p in (c.split("=", 1) for c in a.checkpoint)}
     follow: dict[str, list[float]] = {n: [] for n in preds}
     for i in tqdm(idx, desc="shifted target", leave=False):
-        s = _arrays(ds[int(i)])
+        s = float32_sample(ds[int(i)])
         nt = len(s["tool"])
         for n, p in preds.items():
             base = _tool_disp(p.predict(to_query(s), seed=1), nt)
@@ -85,14 +81,17 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{a.op}: tool motion change / target shift ({a.shift * 100:g} cm in x and in y, {len(idx)} clips): " +
           ", ".join(f"{n} median {v['median']:.2f}" for n, v in out["follow_fraction"].items()))
     if a.episodes:
-        skip = {os.path.basename(os.path.dirname(f)): json.load(open(f)).get("skip") or []
-                for f in glob.glob(os.path.join(a.episodes, "*", "meta.json"))}
+        pushed = {}  # episode → when its push ended (s); the scripts push once
+        for f in glob.glob(os.path.join(a.episodes, "*", "meta.json")):
+            skip = json.load(open(f)).get("skip")
+            if skip:
+                pushed[os.path.basename(os.path.dirname(f))] = float(skip[0][1])
         eps, t0 = ds.column("episode"), ds.column("t0_s")
-        corr = [k for k in range(len(ds)) if ops[k] == a.op and skip.get(str(eps[k]))
-                and skip[str(eps[k])][0][1] - 0.01 <= float(t0[k]) < skip[str(eps[k])][0][1] + 0.5][: a.n]
+        corr = [k for k in range(len(ds)) if ops[k] == a.op and str(eps[k]) in pushed
+                and pushed[str(eps[k])] - 0.01 <= float(t0[k]) < pushed[str(eps[k])] + 0.5][: a.n]
         made: dict[str, list[float]] = {n: [] for n in preds}
         for k in tqdm(corr, desc="corrections", leave=False):
-            s = _arrays(ds[k])
+            s = float32_sample(ds[k])
             nt = len(s["tool"])
             g = _tool_disp(s["flow"], nt)[:2]
             if np.linalg.norm(g) < 0.01:

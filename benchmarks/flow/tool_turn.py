@@ -27,7 +27,7 @@ def main(argv: list[str] | None = None) -> int:
     from tqdm import tqdm
 
     from flow.data.phases import pour_turns_back
-    from flow.dataset import FlowDataset, tool_turn_deg
+    from flow.dataset import FlowDataset, float32_sample, tool_turn_deg
     from flow.model.evaluate import to_query
     from flow.model.predictor import DiffusionFlow
 
@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     tips_on: dict[str, list[bool]] = {n: [] for n in preds}
     for o in want:
         for i in tqdm(picks[o], desc=o, leave=False):
-            s = {k: (np.asarray(v, np.float32) if k in ("scene", "tool", "target", "flow") else v) for k, v in ds[i].items()}
+            s = float32_sample(ds[i])
             nt = len(s["tool"])
             demo = tool_turn_deg(s["flow"][:nt])
             rows[o]["demonstrated"].append(demo)

@@ -56,6 +56,11 @@ class ModelConfig:
     # Fourier-embedded and added to C through a zero-initialised linear layer: the lever arm a rigid
     # turn needs (Δq_i = t + ω × (q_i - c)). Off in checkpoints before stage 5; zero-init → warm start.
     role_offset: bool = False
+    # Each query's view of the other role's queries (`flow.model.network.CrossRole`): relative positions
+    # and conditions of the other role, max-pooled, added to C through a zero-initialised layer (a warm
+    # start computes the same C). Off in checkpoints before stage 16.
+    cross_role: bool = False
+    cross_dim: int = 64
     # transformer denoiser
     d_model: int = 64
     n_heads: int = 2
@@ -78,7 +83,7 @@ class ModelConfig:
         for s in self.stage_strides:
             _check(s >= 1, f"`stage_strides` must be >= 1, got {self.stage_strides}")
         for name in ("width", "k_neighbors", "expansion", "n_freqs", "text_dim", "d_cond",
-                     "d_model", "n_heads", "n_layers", "ff_mult"):
+                     "d_model", "n_heads", "n_layers", "ff_mult", "cross_dim"):
             _pos(name, getattr(self, name))
         _pos("radius", self.radius)
         _check(self.fps_max_iters >= 0, f"`fps_max_iters` must be >= 0, got {self.fps_max_iters}")
@@ -190,6 +195,16 @@ class TrainConfig:
     # ("^cut:cut_5000_"), whose corrections are a few clips per episode. "" boosts none.
     boost_clips: str = ""
     boost: float = 1.0
+    # learning-rate multiplier for the modules a warm start (--init) adds (e.g. `cross_role`): a new,
+    # zero-initialised layer learns at lr × new_lr_mult while the warm-started weights keep lr
+    new_lr_mult: float = 1.0
+    # target-shift augmentation (`flow.dataset.shift_target`): clips of these ops ("cut,hang_on") whose
+    # tool ends within shift_near m of the target have, with probability shift_p, the target moved by up
+    # to shift_m horizontally and the tool's motion bent to follow it. "" = off
+    shift_ops: str = ""
+    shift_m: float = 0.03
+    shift_p: float = 0.5
+    shift_near: float = 0.08
 
     def __post_init__(self) -> None:
         for name in ("steps", "batch_size", "n_scene", "n_query", "log_every"):
@@ -207,6 +222,10 @@ class TrainConfig:
             _check(not bad, f"`drop_return_ops` must be a comma list of {', '.join(RETURN_OPS)}, got "
                             f"{self.drop_return_ops!r}")
         _pos("boost", self.boost)
+        _pos("new_lr_mult", self.new_lr_mult)
+        _pos("shift_m", self.shift_m)
+        _pos("shift_near", self.shift_near)
+        _check(0.0 <= self.shift_p <= 1.0, f"`shift_p` must be in [0, 1], got {self.shift_p}")
         for name in ("drop_clips", "boost_clips"):
             try:
                 re.compile(getattr(self, name))

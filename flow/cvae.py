@@ -33,7 +33,7 @@ from torch import Tensor, nn
 
 from flow.base import FlowPredictor, FlowQuery
 from flow.config import FlowConfig
-from flow.model.network import FlowNet, make_offset_embed
+from flow.model.network import CrossRole, FlowNet, make_offset_embed
 from flow.model.predictor import DiffusionFlow
 from flow.model.pointnext import PointNeXtQuery
 
@@ -65,6 +65,7 @@ class CVAENet(nn.Module):
         c_in += self.encoder.global_dim if mc.global_context else 0
         self.fuse = nn.Sequential(nn.Linear(c_in, mc.d_cond), nn.GELU(), nn.Linear(mc.d_cond, mc.d_cond))
         self.offset_embed = make_offset_embed(mc)
+        self.cross = CrossRole(mc) if mc.cross_role else None
         self.posterior = _mlp(mc.d_cond + 3 * mc.m, hidden, 2 * z_dim)
         self.decoder = _mlp(mc.d_cond + z_dim, hidden, 3 * mc.m, layers=3)
 

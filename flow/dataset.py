@@ -287,18 +287,58 @@ def local_frame(queries: np.ndarray) -> np.ndarray:
     return queries.mean(0)
 
 
+def shift_target(scene: np.ndarray, tool0: np.ndarray, flow: np.ndarray, roles: np.ndarray,
+                 delta: np.ndarray, radius: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+    """A clip with its target moved by delta (3,) and the tool's motion bent to follow it.
+
+    scene (Ns, 6), tool0 (Nt, 3) the clip's tool queries, flow (Nq, T, 3) with roles (Nq,) (1 target):
+    the target rows and the scene points within `radius` of a target query (and not of a tool query)
+    move by delta; the tool rows gain delta · t / (T − 1), so the tool reaches the moved target's
+    relation to it by the clip's last frame (what a demonstrator heading for the moved target does
+    in the last approach). → (scene, flow), copies.
+    """
+    scene, flow = scene.copy(), flow.copy()
+    tgt = flow[roles == 1, 0]
+    if len(tgt):
+        d_t = np.linalg.norm(scene[:, None, :3] - tgt[None], axis=2).min(1)
+        d_o = np.linalg.norm(scene[:, None, :3] - tool0[None], axis=2).min(1) if len(tool0) else np.full(len(scene), np.inf)
+        scene[(d_t < radius) & (d_o >= radius), :3] += delta
+    flow[roles == 1] += delta
+    ramp = np.linspace(0.0, 1.0, flow.shape[1])[:, None] * delta  # (T, 3)
+    flow[roles == 0] += ramp
+    return scene, flow
+
+
 class TrainView(Dataset):
     """Fixed-size tensors for training: random scene / query subsets in the local frame.
 
     item → scene (n_scene, 6), queries (n_query, 3), roles (n_query,) long,
     x0 (n_query, m, 3) = Δq / disp_scale, text str.
+
+    With `shift_ops`, a clip of one of those ops whose tool ends within `shift_near` m (horizontally)
+    of the target's centroid has, with probability `shift_p`, its target moved by a random horizontal
+    offset of up to `shift_m` and the tool's motion bent to follow it (`shift_target`): the model
+    cannot predict the last approach without looking at where the target is.
     """
 
     def __init__(self, samples: Sequence[Sample] | Dataset, n_scene: int, n_query: int, disp_scale: float,
-                 seed: int = 0) -> None:
+                 seed: int = 0, shift_ops: Sequence[str] = (), shift_m: float = 0.03, shift_p: float = 0.5,
+                 shift_near: float = 0.08) -> None:
         self.samples = samples
         self.n_scene, self.n_query, self.disp_scale = n_scene, n_query, disp_scale
         self.rng = np.random.default_rng(seed)
+        self.shift_ops, self.shift_m, self.shift_p, self.shift_near = tuple(shift_ops), shift_m, shift_p, shift_near
+
+    def _maybe_shift(self, s: Sample, scene: np.ndarray, flow: np.ndarray,
+                     roles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if not self.shift_ops or s.get("op") not in self.shift_ops or not (roles == 1).any() or not (roles == 0).any():
+            return scene, flow
+        tool_end, tgt = flow[roles == 0, -1].mean(0), flow[roles == 1, 0].mean(0)
+        if np.linalg.norm((tool_end - tgt)[:2]) > self.shift_near or self.rng.random() >= self.shift_p:
+            return scene, flow
+        r, a = self.shift_m * np.sqrt(self.rng.random()), self.rng.uniform(0, 2 * np.pi)  # uniform in the disk
+        delta = np.array([r * np.cos(a), r * np.sin(a), 0.0], np.float32)
+        return shift_target(scene, np.asarray(s["tool"], np.float32), flow, roles, delta)
 
     def __len__(self) -> int:
         return len(self.samples)
@@ -313,8 +353,9 @@ class TrainView(Dataset):
         roles = (np.arange(len(flow)) >= nt).astype(np.int64)
         qi = self._pick(len(flow), self.n_query)
         flow, roles = flow[qi], roles[qi]
-        centre = local_frame(flow[:, 0])
         scene = np.asarray(s["scene"], np.float32)[self._pick(len(s["scene"]), self.n_scene)].copy()
+        scene, flow = self._maybe_shift(s, scene, flow, roles)
+        centre = local_frame(flow[:, 0])
         scene[:, :3] -= centre
         return {"scene": torch.from_numpy(scene), "queries": torch.from_numpy(flow[:, 0] - centre),
                 "roles": torch.from_numpy(roles), "x0": torch.from_numpy(np.diff(flow, axis=1) / self.disp_scale),

@@ -117,6 +117,18 @@ def warm_start(net: torch.nn.Module, path: str) -> list[str]:
     return list(missing)
 
 
+def param_groups(net: torch.nn.Module, new: Sequence[str], new_lr_mult: float) -> list[dict[str, Any]]:
+    """AdamW groups: the warm-started weights at lr, the `new` ones (names from `warm_start`) at
+    lr × new_lr_mult (group key "lr_mult", read by the schedule)."""
+    new_set = set(new)
+    old = [p for n, p in net.named_parameters() if n not in new_set]
+    fresh = [p for n, p in net.named_parameters() if n in new_set]
+    groups: list[dict[str, Any]] = [{"params": old, "lr_mult": 1.0}]
+    if fresh:
+        groups.append({"params": fresh, "lr_mult": float(new_lr_mult)})
+    return groups
+
+
 def resume_path(out: str) -> str:
     return (out[: -len(".safetensors")] if out.endswith(".safetensors") else out) + ".resume.safetensors"
 
@@ -169,18 +181,22 @@ def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progr
     torch.manual_seed(tc.seed)  # identical init on every rank (DDP also broadcasts rank 0's)
     net = FlowNet(cfg.model).to(device)
     diffusion = Diffusion(cfg.diffusion)
-    opt = torch.optim.AdamW(net.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
-    step = 0
+    missing: list[str] = []
     if init:  # warm start: weights only (new modules keep their init), fresh optimizer and schedule
         missing = warm_start(net, init)
         if rank == 0 and progress and missing:
             print(f"[flow.train] --init: new (initialised here) {', '.join(missing)}", file=sys.stderr)
+    opt = torch.optim.AdamW(param_groups(net, missing, tc.new_lr_mult), lr=tc.lr, weight_decay=tc.weight_decay)
+    step = 0
     if resume:
         rnet, rcfg, info = load_checkpoint(resume)
         net.load_state_dict(rnet.state_dict())
+        missing = json.loads(info["meta"].get("new_params", "[]"))  # the warm start's new modules, if any
+        opt = torch.optim.AdamW(param_groups(net, missing, tc.new_lr_mult), lr=tc.lr, weight_decay=tc.weight_decay)
         if info["optim"] is not None:
             opt.load_state_dict(info["optim"])
         step = info["step"]
+    new_meta = {"new_params": json.dumps(missing)}  # a resume rebuilds the same optimiser groups
     text_enc = make_text_encoder(cfg.model.text_encoder, cfg.model.text_dim, cfg.model.text_path)
     if samples is None:
         if not tc.data:
@@ -195,7 +211,9 @@ def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progr
         if rank == 0 and progress:
             print(f"[flow.train] drop_return_ops={tc.drop_return_ops!r}: {n_dropped} clips of the way back left out",
                   file=sys.stderr)
-    view = TrainView(samples, tc.n_scene, tc.n_query, cfg.diffusion.disp_scale, seed=tc.seed + 7919 * rank + step)
+    view = TrainView(samples, tc.n_scene, tc.n_query, cfg.diffusion.disp_scale, seed=tc.seed + 7919 * rank + step,
+                     shift_ops=[o for o in tc.shift_ops.split(",") if o], shift_m=tc.shift_m, shift_p=tc.shift_p,
+                     shift_near=tc.shift_near)
     if world > 1:
         sampler: Any = DistributedSampler(view, num_replicas=world, rank=rank, shuffle=True, seed=tc.seed, drop_last=True)
     elif tc.op_balance > 0 or tc.turn_balance > 0 or tc.boost_clips:  # rare ops / turning / boosted clips more often
@@ -236,7 +254,7 @@ def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progr
             batch = {k: v.to(device) if torch.is_tensor(v) else v for k, v in batch.items()}
             text = text_enc.encode(batch["text"]).to(device)
             for g in opt.param_groups:
-                g["lr"] = lr_at(step, cfg)
+                g["lr"] = lr_at(step, cfg) * g.get("lr_mult", 1.0)
             losses = compute_losses(model, diffusion, cfg, batch, text, gen)
             optimizer_step(opt, losses["loss"], net.parameters(), tc.grad_clip)
             step += 1
@@ -248,14 +266,14 @@ def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progr
             if step % tc.log_every == 0 or step == tc.steps:
                 bar.set_postfix(loss=f"{ema:.4f}", diff=f"{rec['diff']:.3f}", acc=f"{rec['acc']:.3f}")
             if rank == 0 and tc.ckpt_every and step % tc.ckpt_every == 0 and step < tc.steps:
-                save_checkpoint(resume_path(tc.out), net, cfg, step, opt)
+                save_checkpoint(resume_path(tc.out), net, cfg, step, opt, extra=new_meta)
             if callback is not None and rank == 0:
                 callback(step, net)
         epoch += 1
     bar.close()
     if rank == 0 and tc.out:
         save_checkpoint(tc.out, net, cfg, step)
-        save_checkpoint(resume_path(tc.out), net, cfg, step, opt)
+        save_checkpoint(resume_path(tc.out), net, cfg, step, opt, extra=new_meta)
     if world > 1:
         dist.barrier()
     return {"history": history, "step": step, "out": tc.out, "net": net, "seconds": time.time() - t0, "rank": rank}

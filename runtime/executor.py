@@ -84,9 +84,19 @@ def _failure_reason(node: py_trees.behaviour.Behaviour) -> str:
     return node.feedback_message or f"{node.name} failed"
 
 
+def runtime_flow(name: str) -> Any:
+    """The run's flow predictor; a torch model predicts on one intra-op thread, so its predictions (and
+    the run) do not depend on the machine's core count or `regress --jobs`."""
+    from flow.base import make_flow
+
+    flow = make_flow(name)
+    if getattr(flow, "num_threads", 0) is None:
+        flow.num_threads = 1
+    return flow
+
+
 def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, Any]:
     """Build the world, run the plan, evaluate the predicates → result dict (CONTRACTS §4)."""
-    from flow.base import make_flow
     from grounding.base import make_grounder
     from runtime.interface import RobotInterface
     from runtime.predicates import evaluate
@@ -106,7 +116,7 @@ def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, A
 
     injector = FaultInjector(scn.faults, opts.seed) if scn.faults else None
     robot = RobotInterface(world, injector)
-    ctx = SkillContext(robot=robot, grounder=make_grounder(opts.grounder), flow=make_flow(opts.flow),
+    ctx = SkillContext(robot=robot, grounder=make_grounder(opts.grounder), flow=runtime_flow(opts.flow),
                        objects={o.id: o for o in world_scn.objects}, seed=opts.seed, tracer=tracer)
     result: dict[str, Any] = {"scenario": scn.name, "seed": opts.seed, "success": False, "failure": None,
                               "plan": {"steps": [s.to_dict() for s in steps]}, "steps": [],

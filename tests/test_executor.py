@@ -65,3 +65,17 @@ def test_ctrl_c_is_taken_between_ticks():
     finally:
         c.restore()
     assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_runtime_flow_predicts_on_one_thread(tmp_path):
+    """A run's learned flow predicts on one torch thread (its results do not depend on the core count);
+    other predictors are left as they are."""
+    from flow.config import preset
+    from flow.model.checkpoint import save_checkpoint
+    from flow.model.network import FlowNet
+    from runtime.executor import runtime_flow
+
+    cfg = preset("tiny")
+    path = save_checkpoint(str(tmp_path / "t.safetensors"), FlowNet(cfg.model), cfg)
+    assert runtime_flow(path).num_threads == 1
+    assert getattr(runtime_flow("keypoint"), "num_threads", None) is None

@@ -292,3 +292,39 @@ def test_dataset_round_trip_and_view(tmp_path):
     batch = collate([TrainView(ds, 32, 8, 0.05)[i] for i in range(3)])
     assert batch["scene"].shape == (3, 32, 6) and batch["x0"].shape == (3, 8, 3, 3)
     assert torch.allclose(batch["queries"].mean(1), torch.zeros(3, 3), atol=1e-5)
+
+
+def test_target_shift_moves_the_target_and_bends_the_tool_to_follow():
+    """shift_target: target rows and the scene points by the target move by δ, points by the tool stay,
+    the tool's first frame stays and its last gains δ; TrainView applies it only to the named ops'
+    clips whose tool ends by the target."""
+    from flow.dataset import shift_target
+
+    T = 4
+    tool0 = np.array([[0.0, 0, 0.1], [0.01, 0, 0.1]], np.float32)
+    target0 = np.array([[0.05, 0, 0.05], [0.06, 0, 0.05]], np.float32)
+    steps = np.linspace(0, 1, T)[None, :, None]
+    flow = np.concatenate([tool0[:, None] + steps * np.array([0.05, 0, -0.05]), np.repeat(target0[:, None], T, 1)])
+    roles = np.array([0, 0, 1, 1])
+    scene = np.zeros((3, 6), np.float32)
+    scene[0, :3], scene[1, :3], scene[2, :3] = [0.055, 0.005, 0.05], [0.0, 0.005, 0.1], [0.5, 0.5, 0.0]
+    delta = np.array([0.0, 0.02, 0.0])
+    sc, fl = shift_target(scene, tool0, flow, roles, delta)
+    assert np.allclose(fl[2:], flow[2:] + delta)
+    assert np.allclose(fl[:2, 0], flow[:2, 0]) and np.allclose(fl[:2, -1], flow[:2, -1] + delta)
+    assert np.allclose(sc[0, :3], scene[0, :3] + delta)  # by the target
+    assert np.allclose(sc[1:], scene[1:])  # by the tool; far away
+    assert np.allclose(flow[2:, 0], target0)  # the input is not modified
+
+    s = {"scene": scene, "tool": tool0, "target": target0, "flow": flow.astype(np.float32), "text": "cut it", "op": "cut"}
+    far = flow.astype(np.float32).copy()
+    far[2:] += np.array([0.2, 0, 0], np.float32)  # the tool ends 20 cm from the target: not its last approach
+    s_far = dict(s, flow=far, target=far[2:, 0].copy())
+
+    def moved(sample: dict, **kw) -> bool:
+        plain = TrainView([sample], 3, 4, 0.05)[0]["x0"].numpy()
+        return not np.allclose(TrainView([sample], 3, 4, 0.05, shift_p=1.0, **kw)[0]["x0"].numpy(), plain)
+
+    assert moved(s, shift_ops=["cut"])
+    assert not moved(s, shift_ops=["pour"])
+    assert not moved(s_far, shift_ops=["cut"])

@@ -232,3 +232,53 @@ def test_pour_clips_turning_back_are_found_and_dropped(tmp_path):
     with pytest.raises(ValueError, match="drop_return_ops"):
         TrainConfig(drop_return_ops="pour,press")
 
+
+
+def test_cross_role_sees_the_other_role_and_warm_starts_with_a_faster_new_layer(tmp_path):
+    """`cross_role`: a query's condition changes when the other role's queries move, not when its own
+    role's far queries do (beyond what the rest of C sees); translating everything changes nothing it
+    adds; a warm start computes the old C; the new layer trains at lr × new_lr_mult and a resume
+    rebuilds the same optimiser groups."""
+    from flow.model.network import CrossRole
+
+    cfg = preset("tiny").replace(model={"cross_role": True})
+    torch.manual_seed(0)
+    cross = CrossRole(cfg.model)
+    torch.nn.init.normal_(cross.out.weight, std=0.1)  # as if trained
+    c = torch.randn(1, 6, cfg.model.d_cond)
+    q = torch.randn(1, 6, 3) * 0.1
+    roles = torch.tensor([[0, 0, 0, 1, 1, 1]])
+    base = cross(c, q, roles)
+    moved = q.clone()
+    moved[0, 3:] += torch.tensor([0.04, 0.0, 0.0])  # the target's queries move 4 cm
+    assert (cross(c, moved, roles)[0, :3] - base[0, :3]).abs().max() > 1e-4  # the tool's C follows
+    assert torch.allclose(cross(c, q + 0.3, roles), base, atol=1e-5)  # relative positions only
+    alone = cross(c, q, torch.zeros_like(roles))  # one role only: nothing added
+    assert torch.equal(alone, c)
+
+    out = str(tmp_path / "a.safetensors")
+    tiny = preset("tiny").replace(train={"steps": 3, "out": out})
+    train(tiny, samples=_samples(8), progress=False)
+    old, _, _ = load_checkpoint(out)
+    new = FlowNet(cfg.model)
+    names = warm_start(new, out)
+    assert names and all(n.startswith("cross.") for n in names)
+    s = _samples(1)[0]
+    scene = torch.from_numpy(s["scene"]).float()[None]
+    qq = torch.from_numpy(np.r_[s["tool"], s["target"]]).float()[None]
+    rr = torch.tensor([[0] * len(s["tool"]) + [1] * len(s["target"])])
+    text = torch.randn(1, cfg.model.text_dim)
+    new.eval()
+    with torch.no_grad():
+        assert torch.equal(old.condition(scene, qq, rr, text), new.condition(scene, qq, rr, text))
+    out2 = str(tmp_path / "b.safetensors")
+    cfg2 = cfg.replace(train={"steps": 4, "out": out2, "new_lr_mult": 10.0, "warmup": 0})
+    res = train(cfg2, samples=_samples(8), progress=False, init=out)
+    assert float(res["net"].cross.out.weight.detach().abs().sum()) > 0  # it trains
+    _, _, info = load_checkpoint(resume_path(out2))
+    groups = info["optim"]["param_groups"]
+    assert [g["lr_mult"] for g in groups] == [1.0, 10.0] and groups[1]["lr"] == pytest.approx(10 * groups[0]["lr"])
+    res = train(cfg2.replace(train={"steps": 6}), resume=resume_path(out2), samples=_samples(8), progress=False)
+    assert res["step"] == 6
+    with pytest.raises(ValueError, match="`new_lr_mult` must be > 0"):
+        cfg.replace(train={"new_lr_mult": 0.0})

@@ -4,6 +4,8 @@
   C   = Fuse(H_Q, z_l) = MLP([H_Q; z_l; g])              (B, Nq, d_cond)   late fusion
         (+ W_o [o; γ(o)], o = q - mean of q's role's queries, with `role_offset`)
         (g: max-pooled coarsest-level feature, scene-wide context; `global_context`)
+        (+ W_r max_{j ∈ other role} MLP(W_d [d_ij; γ(d_ij)] + W_n C_j), d_ij = q_j - q_i, with `cross_role`:
+         each query's view of the other role's queries, so a tool query can see where the target is)
         (early fusion: z_l is added to every point embedding and C = MLP(H_Q))
   per query: tokens [c_cond; x_k^1 .. x_k^m]             (B*Nq, m+1, d_model)
         c_cond = W_c C + MLP(sinusoid(k)),  x_k^t token = W_x x_k^t + p_t
@@ -83,6 +85,7 @@ class FlowNet(nn.Module):
         c_in += self.encoder.global_dim if cfg.global_context else 0
         self.fuse = nn.Sequential(nn.Linear(c_in, cfg.d_cond), nn.GELU(), nn.Linear(cfg.d_cond, cfg.d_cond))
         self.offset_embed = make_offset_embed(cfg)
+        self.cross = CrossRole(cfg) if cfg.cross_role else None
         self.denoiser = Denoiser(cfg)
 
     def condition(self, scene: Tensor, queries: Tensor, roles: Tensor, text: Tensor) -> Tensor:
@@ -100,6 +103,8 @@ class FlowNet(nn.Module):
         if self.offset_embed is not None:
             off = role_offsets(queries, roles)  # (B, Nq, 3)
             c = c + self.offset_embed(torch.cat([off, fourier(off, self.cfg.n_freqs, self.cfg.fourier_base)], -1))
+        if self.cross is not None:
+            c = self.cross(c, queries, roles)
         return c
 
     def eps(self, xk: Tensor, k: Tensor, cond: Tensor) -> Tensor:
@@ -111,6 +116,39 @@ class FlowNet(nn.Module):
 
     def forward(self, scene: Tensor, queries: Tensor, roles: Tensor, text: Tensor, xk: Tensor, k: Tensor) -> Tensor:
         return self.eps(xk, k, self.condition(scene, queries, roles, text))
+
+
+class CrossRole(nn.Module):
+    """Each query's view of the other role's queries, EdgeConv-style and translation-invariant:
+
+      r_i = max_{j: role_j ≠ role_i} MLP(W_d [d_ij; γ(d_ij)] + W_n C_j),   d_ij = q_j - q_i   (B, Nq, d)
+      C_i ← C_i + W_r r_i      (W_r zero-initialised: a warm start computes the same C)
+
+    The per-query denoiser otherwise sees the other role only through the query's PointNeXt
+    neighbourhood and the max-pooled scene feature; a tool query's motion toward the target (a blade
+    over the fruit, a handle ring over the peg) needs where the target is, relative to it.
+    """
+
+    def __init__(self, cfg: ModelConfig) -> None:
+        super().__init__()
+        d = cfg.cross_dim
+        self.n_freqs, self.base = cfg.n_freqs, cfg.fourier_base
+        self.rel = nn.Linear(3 + 6 * cfg.n_freqs, d)
+        self.nbr = nn.Linear(cfg.d_cond, d)
+        self.mlp = nn.Sequential(nn.GELU(), nn.Linear(d, d), nn.GELU(), nn.Linear(d, d))
+        self.out = nn.Linear(d, cfg.d_cond)
+        nn.init.zeros_(self.out.weight)
+        nn.init.zeros_(self.out.bias)
+
+    def forward(self, c: Tensor, queries: Tensor, roles: Tensor) -> Tensor:
+        """c (B, Nq, d_cond), queries (B, Nq, 3), roles (B, Nq) → c (B, Nq, d_cond)."""
+        d = queries.unsqueeze(1) - queries.unsqueeze(2)  # (B, Nq_i, Nq_j, 3): q_j - q_i
+        h = self.rel(torch.cat([d, fourier(d, self.n_freqs, self.base)], -1)) + self.nbr(c).unsqueeze(1)
+        h = self.mlp(h)  # (B, Nq, Nq, d)
+        other = roles.unsqueeze(2) != roles.unsqueeze(1)  # (B, Nq_i, Nq_j)
+        h = h.masked_fill(~other.unsqueeze(-1), float("-inf")).amax(2)  # (B, Nq, d)
+        h = torch.where(other.any(2, keepdim=True), h, torch.zeros_like(h))  # a role alone: nothing to see
+        return c + self.out(h)
 
 
 def make_offset_embed(cfg: ModelConfig) -> nn.Linear | None:

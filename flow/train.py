@@ -181,18 +181,19 @@ def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progr
     torch.manual_seed(tc.seed)  # identical init on every rank (DDP also broadcasts rank 0's)
     net = FlowNet(cfg.model).to(device)
     diffusion = Diffusion(cfg.diffusion)
-    missing: list[str] = []
+    missing: list[str] = []  # modules a warm start added: trained at lr × new_lr_mult
     if init:  # warm start: weights only (new modules keep their init), fresh optimizer and schedule
         missing = warm_start(net, init)
         if rank == 0 and progress and missing:
             print(f"[flow.train] --init: new (initialised here) {', '.join(missing)}", file=sys.stderr)
-    opt = torch.optim.AdamW(param_groups(net, missing, tc.new_lr_mult), lr=tc.lr, weight_decay=tc.weight_decay)
-    step = 0
+    info = None
     if resume:
         rnet, rcfg, info = load_checkpoint(resume)
         net.load_state_dict(rnet.state_dict())
-        missing = json.loads(info["meta"].get("new_params", "[]"))  # the warm start's new modules, if any
-        opt = torch.optim.AdamW(param_groups(net, missing, tc.new_lr_mult), lr=tc.lr, weight_decay=tc.weight_decay)
+        missing = json.loads(info["meta"].get("new_params", "[]"))  # the run's warm-start modules, if any
+    opt = torch.optim.AdamW(param_groups(net, missing, tc.new_lr_mult), lr=tc.lr, weight_decay=tc.weight_decay)
+    step = 0
+    if info is not None:
         if info["optim"] is not None:
             opt.load_state_dict(info["optim"])
         step = info["step"]

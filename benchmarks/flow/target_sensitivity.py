@@ -29,14 +29,15 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 
 def _moved_target(s: dict, shift: np.ndarray) -> dict:
-    """The clip with its target (queries, flow rows, nearby scene points) moved by shift (3,)."""
+    """The clip with its target (queries, flow rows, nearby scene points) moved by shift (3,):
+    `flow.dataset.shift_target`, the training augmentation's move (the tool's recorded rows, which
+    bend with it, are not read here)."""
+    from flow.dataset import shift_target
+
     nt = len(s["tool"])
-    sc = s["scene"].copy()
-    d_target = np.linalg.norm(sc[:, None, :3] - s["target"][None], axis=2).min(1)
-    d_tool = np.linalg.norm(sc[:, None, :3] - s["tool"][None], axis=2).min(1)
-    near = (d_target < 0.02) & (d_tool >= 0.02)
-    sc[near, :3] += shift
-    return dict(s, scene=sc, target=s["target"] + shift, flow=np.concatenate([s["flow"][:nt], s["flow"][nt:] + shift]))
+    roles = (np.arange(len(s["flow"])) >= nt).astype(np.int64)
+    scene, flow = shift_target(s["scene"], s["tool"], s["flow"], roles, shift)
+    return dict(s, scene=scene, target=flow[nt:, 0].copy(), flow=flow)
 
 
 def _tool_disp(flow: np.ndarray, nt: int) -> np.ndarray:

@@ -90,6 +90,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("regress", help="run scenarios × seeds and print a success table")
     p.add_argument("paths", nargs="+", help="scenario files or folders")
     p.add_argument("--seeds", type=int, default=10, help="seeds 0..K-1 (default 10)")
+    p.add_argument("--first-seed", type=int, default=0, metavar="N",
+                   help="start the seeds at N: N..N+K-1 (fresh seeds for a second look; default 0)")
     p.add_argument("--jobs", type=int, default=1, help="parallel worker processes")
     for a, d, h in (("--grounder", "rgbd", "grounder"), ("--flow", DEFAULT_FLOW, "flow predictor"),
                     ("--policy", "affordance", "policy")):
@@ -232,6 +234,8 @@ def cmd_regress(args: argparse.Namespace) -> int:
     _check_names(args)
     if args.seeds < 1 or args.jobs < 1:
         raise BadInput("--seeds and --jobs must be ≥ 1.")
+    if args.first_seed < 0:
+        raise BadInput(f"--first-seed must be ≥ 0, got {args.first_seed}.")
     base = {"policy": args.policy, "grounder": args.grounder, "flow": args.flow, "embodiment": args.embodiment}
     try:
         configs = [base] + [parse_variant(v, base) for v in args.also]
@@ -243,7 +247,7 @@ def cmd_regress(args: argparse.Namespace) -> int:
     if not files:
         raise BadInput(f"no scenario files (*.yaml) under {' '.join(args.paths)}.")
     scns = [_load(str(f), None) for f in files]
-    reports = compare(scns, args.seeds, args.jobs, configs, args.planner, resolve_steps)
+    reports = compare(scns, args.seeds, args.jobs, configs, args.planner, resolve_steps, args.first_seed)
     if len(reports) == 1:
         _write_json(args.json, reports[0])
         print(format_table(reports[0]))

@@ -65,7 +65,7 @@ def _one(job: tuple) -> dict[str, Any]:
                                             embodiment=embodiment))
 
 
-def _summarise(results: list[dict[str, Any]], cfg: dict[str, Any], seeds: int) -> dict[str, Any]:
+def _summarise(results: list[dict[str, Any]], cfg: dict[str, Any], seeds: int, first_seed: int = 0) -> dict[str, Any]:
     summary: dict[str, dict[str, int]] = {}
     for r in results:
         s = summary.setdefault(r["scenario"], {"success": 0, "runs": 0, "recovery_tried": 0, "recovered": 0})
@@ -74,17 +74,17 @@ def _summarise(results: list[dict[str, Any]], cfg: dict[str, Any], seeds: int) -
         tried = sum(int(st.get("recoveries", 0)) for st in r.get("steps", [])) > 0
         s["recovery_tried"] += int(tried)
         s["recovered"] += int(tried and r["success"])
-    return {"results": results, "summary": summary, "options": {**cfg, "seeds": seeds}}
+    return {"results": results, "summary": summary, "options": {**cfg, "seeds": seeds, "first_seed": first_seed}}
 
 
 def compare(scns: list, seeds: int, jobs: int, configs: list[dict[str, str]], planner: str | None,
-            resolve: Callable) -> list[dict[str, Any]]:
-    """→ one report (as `regress`) per configuration, all runs in one pool."""
+            resolve: Callable, first_seed: int = 0) -> list[dict[str, Any]]:
+    """→ one report (as `regress`) per configuration, all runs in one pool; seeds first_seed .. +seeds-1."""
     work, owner = [], []
     for ci, cfg in enumerate(configs):
         for scn in scns:
             steps = resolve(scn, planner)
-            for s in range(seeds):
+            for s in range(first_seed, first_seed + seeds):
                 work.append((scn, steps, s, cfg["policy"], cfg["grounder"], cfg["flow"], cfg["embodiment"]))
                 owner.append(ci)
     if jobs > 1:
@@ -92,7 +92,8 @@ def compare(scns: list, seeds: int, jobs: int, configs: list[dict[str, str]], pl
             results = list(tqdm(pool.imap(_one, work), total=len(work), desc="regress"))
     else:
         results = [_one(j) for j in tqdm(work, desc="regress")]
-    return [_summarise([r for r, o in zip(results, owner) if o == ci], cfg, seeds) for ci, cfg in enumerate(configs)]
+    return [_summarise([r for r, o in zip(results, owner) if o == ci], cfg, seeds, first_seed)
+            for ci, cfg in enumerate(configs)]
 
 
 def regress(scns: list, seeds: int, jobs: int, policy: str, grounder: str, flow: str,
@@ -110,9 +111,14 @@ def _failures(report: dict[str, Any]) -> list[str]:
     return [f"  {n}× {k}" for k, n in sorted(fails.items(), key=lambda x: -x[1])]
 
 
+def _seed_range(o: dict[str, Any]) -> str:
+    first = int(o.get("first_seed", 0))
+    return str(o["seeds"]) if first == 0 else f"{first}..{first + o['seeds'] - 1}"
+
+
 def format_table(report: dict[str, Any]) -> str:
     o = report["options"]
-    head = f"policy={o['policy']} grounder={o['grounder']} flow={o['flow']} seeds={o['seeds']}"
+    head = f"policy={o['policy']} grounder={o['grounder']} flow={o['flow']} seeds={_seed_range(o)}"
     if o.get("embodiment", "franka") != "franka":
         head += f" embodiment={o['embodiment']}"
     rows = [head, f"{'scenario':<32} {'success':>9} {'recovered':>10}", "-" * 53]
@@ -131,7 +137,7 @@ def format_comparison(reports: list[dict[str, Any]]) -> str:
     cols = [label(base)] + [label({k: r["options"][k] for k in CONFIG_KEYS}, base) for r in reports[1:]]
     w = max(12, *(len(c) for c in cols)) + 2
     o = reports[0]["options"]
-    rows = [f"grounder={o['grounder']} seeds={o['seeds']}  (cells: success/runs; [recovered/tried])",
+    rows = [f"grounder={o['grounder']} seeds={_seed_range(o)}  (cells: success/runs; [recovered/tried])",
             f"{'scenario':<28}" + "".join(f"{c:>{w}}" for c in cols), "-" * (28 + w * len(cols))]
     total = [[0, 0] for _ in reports]
     for name in reports[0]["summary"]:

@@ -77,3 +77,20 @@ def test_suite_lists_resolve_relative_to_the_list(tmp_path):
     assert len(faults) >= 5 and all(p.is_file() for p in faults)
     (tmp_path / "s.txt").write_text("# a comment\nmissing.yaml  # trailing comment\n\n")
     assert collect([str(tmp_path / "s.txt")]) == [(tmp_path / "missing.yaml").resolve()]
+
+
+def test_first_seed_runs_fresh_seeds(monkeypatch):
+    """`regress --first-seed N`: seeds N..N+K-1 in every configuration, named in the table and the JSON."""
+    import runtime.regress as rg
+
+    monkeypatch.setattr(rg, "_one", lambda job: {"scenario": job[0], "seed": job[2], "success": job[2] % 2 == 0,
+                                                 "failure": None if job[2] % 2 == 0 else {"reason": "odd"},
+                                                 "steps": []})
+    base = {"policy": "affordance", "grounder": "rgbd", "flow": "diffusion", "embodiment": "franka"}
+    reports = rg.compare(["s"], 3, 1, [base, parse_variant("flow=keypoint", base)], None,
+                         lambda scn, planner: [], first_seed=10)
+    for rep in reports:
+        assert [r["seed"] for r in rep["results"]] == [10, 11, 12]
+        assert rep["options"]["first_seed"] == 10 and rep["summary"]["s"]["success"] == 2
+    assert "seeds=10..12" in rg.format_table(reports[0]) and "seeds=10..12" in format_comparison(reports)
+    assert "seeds=3\n" in rg.format_table(rg.compare(["s"], 3, 1, [base], None, lambda scn, planner: [])[0])

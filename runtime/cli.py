@@ -12,9 +12,12 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
+from runtime.spec import RUN_DEFAULTS  # light (dataclasses only): --help stays instant
+
 GROUNDERS = ("rgbd", "oracle")
 FLOWS = ("keypoint", "diffusion")
-DEFAULT_FLOW = "diffusion"  # CONTRACTS §3: the shipped checkpoint; `keypoint` is the baseline
+DEFAULT_FLOW = RUN_DEFAULTS["flow"]  # CONTRACTS §3: the shipped checkpoint; `keypoint` is the baseline
+
 
 def _policies() -> tuple[str, ...]:
     from runtime.policies import POLICIES
@@ -54,15 +57,15 @@ class BadInput(Exception):
 def _common(p: argparse.ArgumentParser, planner_help: str) -> None:
     p.add_argument("--seed", type=int, default=None, help="seed (default: the scenario's `seed`)")
     p.add_argument("--planner", default=None, help=planner_help)
-    p.add_argument("--grounder", default="rgbd", help=f"region grounder: {', '.join(GROUNDERS)} (default rgbd; "
+    p.add_argument("--grounder", default=RUN_DEFAULTS["grounder"], help=f"region grounder: {', '.join(GROUNDERS)} (default rgbd; "
                    "oracle reads simulator labels)")
     p.add_argument("--flow", default=DEFAULT_FLOW, help=f"flow predictor: {', '.join(FLOWS)} (diffusion: the "
                    "shipped checkpoint flow/weights/bridgeact_flow.safetensors; keypoint: the straight-line "
                    f"keypoint baseline) or a checkpoint path (*.safetensors) (default {DEFAULT_FLOW})")
-    p.add_argument("--policy", default="affordance", help=f"policy: {', '.join(_policies())} (default affordance)")
-    p.add_argument("--embodiment", default="franka", choices=EMBODIMENTS,
+    p.add_argument("--policy", default=RUN_DEFAULTS["policy"], help=f"policy: {', '.join(_policies())} (default affordance)")
+    p.add_argument("--embodiment", default=RUN_DEFAULTS["embodiment"], choices=EMBODIMENTS,
                    help="scripted policy: franka (default) or hand (floating two-finger hand)")
-    p.add_argument("--renderer", default="auto", choices=("auto", "egl", "tiny"), help="camera renderer")
+    p.add_argument("--renderer", default=RUN_DEFAULTS["renderer"], choices=("auto", "egl", "tiny"), help="camera renderer")
     p.add_argument("--rerun", metavar="OUT.rrd", default=None, help="write a Rerun recording")
     p.add_argument("--json", metavar="OUT.json", default=None, help="write the result JSON")
 
@@ -93,10 +96,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--first-seed", type=int, default=0, metavar="N",
                    help="start the seeds at N: N..N+K-1 (fresh seeds for a second look; default 0)")
     p.add_argument("--jobs", type=int, default=1, help="parallel worker processes")
-    for a, d, h in (("--grounder", "rgbd", "grounder"), ("--flow", DEFAULT_FLOW, "flow predictor"),
-                    ("--policy", "affordance", "policy")):
+    for a, d, h in (("--grounder", RUN_DEFAULTS["grounder"], "grounder"), ("--flow", DEFAULT_FLOW, "flow predictor"),
+                    ("--policy", RUN_DEFAULTS["policy"], "policy")):
         p.add_argument(a, default=d, help=h)
-    p.add_argument("--embodiment", default="franka", choices=EMBODIMENTS,
+    p.add_argument("--embodiment", default=RUN_DEFAULTS["embodiment"], choices=EMBODIMENTS,
                    help="scripted policy: franka (default) or hand (floating two-finger hand)")
     p.add_argument("--planner", default=None, help=planner_help)
     p.add_argument("--also", action="append", default=[], metavar="KEY=VALUE[,KEY=VALUE]",

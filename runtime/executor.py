@@ -21,20 +21,20 @@ from typing import Any, Callable
 import py_trees
 from py_trees.common import Status
 
-from runtime.spec import Scenario, Step
+from runtime.spec import RUN_DEFAULTS, Scenario, Step
 
 
 @dataclass
 class RunOptions:
     seed: int = 0
-    policy: str = "affordance"
-    grounder: str = "rgbd"
-    flow: str = "diffusion"  # the shipped checkpoint (CONTRACTS §3); "keypoint" is the baseline
+    policy: str = RUN_DEFAULTS["policy"]
+    grounder: str = RUN_DEFAULTS["grounder"]
+    flow: str = RUN_DEFAULTS["flow"]  # the shipped checkpoint (CONTRACTS §3); "keypoint" is the baseline
     tick_hz: float = 20.0
     rerun: str | None = None
-    renderer: str = "auto"
+    renderer: str = RUN_DEFAULTS["renderer"]
     camera_every_ticks: int = 10
-    embodiment: str = "franka"  # scripted policy: "franka" or "hand"
+    embodiment: str = RUN_DEFAULTS["embodiment"]  # scripted policy: "franka" or "hand"
     show_tree: bool = False  # print the behaviour tree before running (`bridgeact do`)
     announce: bool = False  # one stderr line when ticking starts (the CLI sets it)
     # Called after every tick with (world, tick): recorders, fault injection. Privileged.

@@ -11,6 +11,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+# What a run uses when neither the command line nor the caller says otherwise (`RunOptions` and the
+# CLI's run/do/regress flags both read it). flow "diffusion" is the shipped checkpoint (CONTRACTS §3).
+RUN_DEFAULTS = {"policy": "affordance", "grounder": "rgbd", "flow": "diffusion", "embodiment": "franka",
+                "renderer": "auto"}
+
 SCENARIO_VERSION = 1
 
 # type → default size parameters (metres). Every key is optional in YAML;

@@ -79,3 +79,20 @@ def test_runtime_flow_predicts_on_one_thread(tmp_path):
     path = save_checkpoint(str(tmp_path / "t.safetensors"), FlowNet(cfg.model), cfg)
     assert runtime_flow(path).num_threads == 1
     assert getattr(runtime_flow("keypoint"), "num_threads", None) is None
+
+
+def test_cli_and_run_options_share_their_defaults():
+    """`bridgeact run` / `regress` with no flags run what RunOptions() runs (one table: RUN_DEFAULTS)."""
+    import dataclasses
+
+    from runtime.cli import build_parser
+    from runtime.executor import RunOptions
+    from runtime.spec import RUN_DEFAULTS
+
+    opts = {f.name: f.default for f in dataclasses.fields(RunOptions)}
+    run = vars(build_parser().parse_args(["run", "x.yaml"]))
+    regress = vars(build_parser().parse_args(["regress", "x.yaml"]))
+    for key, value in RUN_DEFAULTS.items():
+        assert opts[key] == run[key] == value
+        if key != "renderer":
+            assert regress[key] == value

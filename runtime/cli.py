@@ -57,12 +57,12 @@ class BadInput(Exception):
 def _common(p: argparse.ArgumentParser, planner_help: str) -> None:
     p.add_argument("--seed", type=int, default=None, help="seed (default: the scenario's `seed`)")
     p.add_argument("--planner", default=None, help=planner_help)
-    p.add_argument("--grounder", default=RUN_DEFAULTS["grounder"], help=f"region grounder: {', '.join(GROUNDERS)} (default rgbd; "
+    p.add_argument("--grounder", default=RUN_DEFAULTS["grounder"], help=f"region grounder: {', '.join(GROUNDERS)} (default {RUN_DEFAULTS['grounder']}; "
                    "oracle reads simulator labels)")
     p.add_argument("--flow", default=DEFAULT_FLOW, help=f"flow predictor: {', '.join(FLOWS)} (diffusion: the "
                    "shipped checkpoint flow/weights/bridgeact_flow.safetensors; keypoint: the straight-line "
                    f"keypoint baseline) or a checkpoint path (*.safetensors) (default {DEFAULT_FLOW})")
-    p.add_argument("--policy", default=RUN_DEFAULTS["policy"], help=f"policy: {', '.join(_policies())} (default affordance)")
+    p.add_argument("--policy", default=RUN_DEFAULTS["policy"], help=f"policy: {', '.join(_policies())} (default {RUN_DEFAULTS['policy']})")
     p.add_argument("--embodiment", default=RUN_DEFAULTS["embodiment"], choices=EMBODIMENTS,
                    help="scripted policy: franka (default) or hand (floating two-finger hand)")
     p.add_argument("--renderer", default=RUN_DEFAULTS["renderer"], choices=("auto", "egl", "tiny"), help="camera renderer")
@@ -149,10 +149,11 @@ def _check_names(args: argparse.Namespace) -> None:
             continue
         if v is not None and v not in known:
             raise BadInput(f"--{attr}: `{v}` is not a known {attr}. Use one of: {', '.join(known)}.")
-    if getattr(args, "embodiment", "franka") not in EMBODIMENTS:
-        raise BadInput(f"--embodiment: `{args.embodiment}` is not known. Use one of: {', '.join(EMBODIMENTS)}.")
-    if getattr(args, "embodiment", "franka") != "franka" and getattr(args, "policy", None) != "scripted":
-        raise BadInput(f"--embodiment {args.embodiment}: only the scripted policy drives other embodiments; "
+    embodiment = getattr(args, "embodiment", RUN_DEFAULTS["embodiment"])
+    if embodiment not in EMBODIMENTS:
+        raise BadInput(f"--embodiment: `{embodiment}` is not known. Use one of: {', '.join(EMBODIMENTS)}.")
+    if embodiment != RUN_DEFAULTS["embodiment"] and getattr(args, "policy", None) != "scripted":
+        raise BadInput(f"--embodiment {embodiment}: only the scripted policy drives other embodiments; "
                        "add --policy scripted.")
 
 

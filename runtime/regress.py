@@ -12,6 +12,8 @@ from typing import Any, Callable, Sequence
 
 from tqdm import tqdm
 
+from runtime.spec import RUN_DEFAULTS
+
 CONFIG_KEYS = ("policy", "grounder", "flow", "embodiment")
 
 
@@ -97,7 +99,7 @@ def compare(scns: list, seeds: int, jobs: int, configs: list[dict[str, str]], pl
 
 
 def regress(scns: list, seeds: int, jobs: int, policy: str, grounder: str, flow: str,
-            planner: str | None, resolve: Callable, embodiment: str = "franka") -> dict[str, Any]:
+            planner: str | None, resolve: Callable, embodiment: str = RUN_DEFAULTS["embodiment"]) -> dict[str, Any]:
     cfg = {"policy": policy, "grounder": grounder, "flow": flow, "embodiment": embodiment}
     return compare(scns, seeds, jobs, [cfg], planner, resolve)[0]
 
@@ -119,7 +121,7 @@ def _seed_range(o: dict[str, Any]) -> str:
 def format_table(report: dict[str, Any]) -> str:
     o = report["options"]
     head = f"policy={o['policy']} grounder={o['grounder']} flow={o['flow']} seeds={_seed_range(o)}"
-    if o.get("embodiment", "franka") != "franka":
+    if o.get("embodiment", RUN_DEFAULTS["embodiment"]) != RUN_DEFAULTS["embodiment"]:
         head += f" embodiment={o['embodiment']}"
     rows = [head, f"{'scenario':<32} {'success':>9} {'recovered':>10}", "-" * 53]
     for name, s in report["summary"].items():

@@ -21,6 +21,15 @@ def _samples(n: int = 64, seed: int = 0):
     return make_synthetic(n, seed=seed, n_scene=128, n_tool=4, n_target=12)
 
 
+def _condition_inputs(text_dim: int) -> tuple[torch.Tensor, ...]:
+    """One synthetic clip as FlowNet.condition's inputs: scene (1, Ns, 6), queries (1, Nq, 3), roles, text."""
+    s = _samples(1)[0]
+    scene = torch.from_numpy(s["scene"]).float()[None]
+    qq = torch.from_numpy(np.r_[s["tool"], s["target"]]).float()[None]
+    rr = torch.tensor([[0] * len(s["tool"]) + [1] * len(s["target"])])
+    return scene, qq, rr, torch.randn(1, text_dim)
+
+
 def test_training_loss_decreases(tmp_path):
     cfg = preset("tiny").replace(train={"steps": 200, "out": str(tmp_path / "t.safetensors")})
     res = train(cfg, samples=_samples(), progress=False)
@@ -148,11 +157,7 @@ def test_init_warm_start_adds_role_offset_without_changing_the_model(tmp_path):
     assert warm_start(new, out) == ["offset_embed.weight", "offset_embed.bias"]
     new.eval()
     assert float(new.offset_embed.weight.detach().abs().sum()) == 0.0
-    s = _samples(1)[0]
-    scene = torch.from_numpy(s["scene"]).float()[None]
-    qq = torch.from_numpy(np.r_[s["tool"], s["target"]]).float()[None]
-    rr = torch.tensor([[0] * len(s["tool"]) + [1] * len(s["target"])])
-    text = torch.randn(1, cfg.model.text_dim)
+    scene, qq, rr, text = _condition_inputs(cfg.model.text_dim)
     with torch.no_grad():
         assert torch.equal(old.condition(scene, qq, rr, text), new.condition(scene, qq, rr, text))
     res = train(cfg2.replace(train={"steps": 5, "out": str(tmp_path / "b.safetensors")}), samples=_samples(8),
@@ -263,11 +268,7 @@ def test_cross_role_sees_the_other_role_and_warm_starts_with_a_faster_new_layer(
     new = FlowNet(cfg.model)
     names = warm_start(new, out)
     assert names and all(n.startswith("cross.") for n in names)
-    s = _samples(1)[0]
-    scene = torch.from_numpy(s["scene"]).float()[None]
-    qq = torch.from_numpy(np.r_[s["tool"], s["target"]]).float()[None]
-    rr = torch.tensor([[0] * len(s["tool"]) + [1] * len(s["target"])])
-    text = torch.randn(1, cfg.model.text_dim)
+    scene, qq, rr, text = _condition_inputs(cfg.model.text_dim)
     new.eval()
     with torch.no_grad():
         assert torch.equal(old.condition(scene, qq, rr, text), new.condition(scene, qq, rr, text))

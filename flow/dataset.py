@@ -5,22 +5,22 @@ A sample is a dict:
   flow (Nq, T, 3) f32 absolute positions, flow[:, 0] == concat(tool, target) ·
   text, op, episode, object_instance: str
 
-On disk (`write_dataset`): DIR/manifest.json
+On disk (`ShardWriter`, `write_dataset`): DIR/manifest.json
   {"shards": ["shard_0000.npz", ...], "split": {"train": [i...], "val": [...], "test": [...]},
    "n": N, "horizon": T}
 with split lists of global sample indices (shard order, then row order). Each
 shard is a numpy .npz with ragged arrays concatenated along axis 0 plus offsets:
   scene (ΣNs, 6), scene_off (n+1,), tool (ΣNt, 3), tool_off, target (ΣNg, 3),
   target_off, flow (ΣNq, T, 3) (rows follow tool_off + target_off), and
-  text / op / episode / object_instance as (n,) unicode arrays.
+  text / op / episode / object_instance (/ camera) as (n,) unicode arrays, t0_s (n,) f32.
 """
 from __future__ import annotations
 
 import copy
 import json
-import math
 import os
 from collections import OrderedDict
+from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
@@ -29,7 +29,8 @@ from torch.utils.data import Dataset
 
 from flow.base import HORIZON
 
-STR_KEYS = ("text", "op", "episode", "object_instance")
+STR_KEYS = ("text", "op", "episode", "object_instance")  # read back into every sample
+WRITE_STR_KEYS = STR_KEYS + ("camera",)  # `ShardWriter` also stores the recording's camera mode
 Sample = dict[str, Any]
 
 
@@ -55,28 +56,63 @@ def _ragged(arrs: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(arrs, axis=0).astype(np.float32), off
 
 
+class ShardWriter:
+    """Writes the shard format (module docstring) incrementally: `add` samples, `close` writes the
+    manifest. The data engine's `build_dataset` streams into it; `write_dataset` is it over a list.
+    Beyond the read keys each shard stores `camera` (str) and `t0_s` (f32) per sample ("" / 0 if absent).
+    """
+
+    def __init__(self, root: str | os.PathLike, shard_size: int = 256) -> None:
+        self.root = Path(root)
+        self.root.mkdir(parents=True, exist_ok=True)
+        self.size = shard_size
+        self.buf: list[Sample] = []
+        self.shards: list[str] = []
+        self.split: dict[str, list[int]] = {"train": [], "val": [], "test": []}
+        self.n = 0
+        self.horizon: int | None = None
+
+    def add(self, s: Sample) -> None:
+        """Buffer one sample; its `split` key (default "train") names its split."""
+        self.split.setdefault(s.get("split", "train"), []).append(self.n)
+        self.n += 1
+        self.horizon = int(s["flow"].shape[1])
+        self.buf.append(s)
+        if len(self.buf) >= self.size:
+            self.flush()
+
+    def flush(self) -> None:
+        if not self.buf:
+            return
+        arrays: dict[str, np.ndarray] = {}
+        for key in ("scene", "tool", "target", "flow"):
+            arrays[key], arrays[key + "_off"] = _ragged([np.asarray(s[key]) for s in self.buf])
+        for key in WRITE_STR_KEYS:
+            arrays[key] = np.array([str(s.get(key, "")) for s in self.buf])
+        arrays["t0_s"] = np.array([float(s.get("t0_s", 0.0)) for s in self.buf], np.float32)
+        name = f"shard_{len(self.shards):04d}.npz"
+        np.savez(self.root / name, **arrays)
+        self.shards.append(name)
+        self.buf = []
+
+    def close(self, extra: dict[str, Any] | None = None, split: dict[str, list[int]] | None = None) -> dict[str, Any]:
+        """Write the last shard and manifest.json (`split` replaces the per-sample splits) → manifest."""
+        self.flush()
+        manifest = {"shards": self.shards, "split": split or self.split, "n": self.n,
+                    "horizon": self.horizon or HORIZON, **(extra or {})}
+        with open(self.root / "manifest.json", "w") as f:
+            json.dump(manifest, f)
+        return manifest
+
+
 def write_dataset(samples: Sequence[Sample], root: str, split: dict[str, list[int]] | None = None,
                   shard_size: int = 256) -> dict[str, Any]:
     """Write shards + manifest.json under `root`; split defaults to `split_by_instance`."""
-    os.makedirs(root, exist_ok=True)
-    shards = []
-    for si in range(math.ceil(len(samples) / shard_size)):
-        chunk = samples[si * shard_size:(si + 1) * shard_size]
-        arrays: dict[str, np.ndarray] = {}
-        for key in ("scene", "tool", "target", "flow"):
-            for s in chunk:
-                check_sample(s)
-            arrays[key], arrays[key + "_off"] = _ragged([np.asarray(s[key]) for s in chunk])
-        for key in STR_KEYS:
-            arrays[key] = np.array([str(s[key]) for s in chunk])
-        name = f"shard_{si:04d}.npz"
-        np.savez(os.path.join(root, name), **arrays)
-        shards.append(name)
-    manifest = {"shards": shards, "split": split or split_by_instance(samples), "n": len(samples),
-                "horizon": int(samples[0]["flow"].shape[1]) if samples else HORIZON}
-    with open(os.path.join(root, "manifest.json"), "w") as f:
-        json.dump(manifest, f)
-    return manifest
+    w = ShardWriter(root, shard_size)
+    for s in samples:
+        check_sample(s)
+        w.add(s)
+    return w.close(split=split or split_by_instance(samples))
 
 
 def split_by_instance(samples: Sequence[Sample], val: float = 0.1, test: float = 0.2, seed: int = 0) -> dict[str, list[int]]:
@@ -282,8 +318,13 @@ def make_synthetic(n: int, seed: int = 0, n_scene: int = 2048, n_tool: int = 16,
 
 # ----------------------------------------------------------------------------- training view
 
-def local_frame(queries: np.ndarray) -> np.ndarray:
-    """Origin of the network's frame: the queries' centroid (3,). Axes stay world-aligned."""
+def local_frame(queries: np.ndarray, roles: np.ndarray | None = None, frame: str = "queries") -> np.ndarray:
+    """Origin of the network's frame (3,); axes stay world-aligned. queries (Nq, 3), roles (Nq,) (1 target).
+
+    frame "queries": the queries' centroid; "target": the target-role queries' centroid (all queries'
+    when there is no target role), so the tool's input positions are offsets from the target."""
+    if frame == "target" and roles is not None and (roles == 1).any():
+        return queries[roles == 1].mean(0)
     return queries.mean(0)
 
 
@@ -319,12 +360,14 @@ class TrainView(Dataset):
     of the target's centroid has, with probability `shift_p`, its target moved by a random horizontal
     offset of up to `shift_m` and the tool's motion bent to follow it (`shift_target`): the model
     cannot predict the last approach without looking at where the target is.
+    `frame` is the model's `frame` (`local_frame`).
     """
 
     def __init__(self, samples: Sequence[Sample] | Dataset, n_scene: int, n_query: int, disp_scale: float,
                  seed: int = 0, shift_ops: Sequence[str] = (), shift_m: float = 0.03, shift_p: float = 0.5,
-                 shift_near: float = 0.08) -> None:
+                 shift_near: float = 0.08, frame: str = "queries") -> None:
         self.samples = samples
+        self.frame = frame
         self.n_scene, self.n_query, self.disp_scale = n_scene, n_query, disp_scale
         self.rng = np.random.default_rng(seed)
         self.shift_ops, self.shift_m, self.shift_p, self.shift_near = tuple(shift_ops), shift_m, shift_p, shift_near
@@ -355,7 +398,7 @@ class TrainView(Dataset):
         flow, roles = flow[qi], roles[qi]
         scene = np.asarray(s["scene"], np.float32)[self._pick(len(s["scene"]), self.n_scene)].copy()
         scene, flow = self._maybe_shift(s, scene, flow, roles)
-        centre = local_frame(flow[:, 0])
+        centre = local_frame(flow[:, 0], roles, self.frame)
         scene[:, :3] -= centre
         return {"scene": torch.from_numpy(scene), "queries": torch.from_numpy(flow[:, 0] - centre),
                 "roles": torch.from_numpy(roles), "x0": torch.from_numpy(np.diff(flow, axis=1) / self.disp_scale),

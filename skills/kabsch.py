@@ -10,7 +10,10 @@ import numpy as np
 
 
 def kabsch(P: np.ndarray, Q: np.ndarray, w: np.ndarray | None = None) -> np.ndarray:
-    """P, Q: (N, 3) corresponding points; w: (N,) non-negative weights → T (4, 4) with Q ≈ T·P."""
+    """P, Q: (N, 3) corresponding points; w: (N,) non-negative weights → T (4, 4) with Q ≈ T·P
+    (checks the inputs, then the batched `flow.data.lift.kabsch`)."""
+    from flow.data.lift import kabsch as kabsch_batched
+
     P, Q = np.asarray(P, dtype=np.float64), np.asarray(Q, dtype=np.float64)
     if P.shape != Q.shape or P.ndim != 2 or P.shape[1] != 3:
         raise ValueError(f"P and Q must both be (N, 3), got {P.shape} and {Q.shape}")
@@ -18,16 +21,10 @@ def kabsch(P: np.ndarray, Q: np.ndarray, w: np.ndarray | None = None) -> np.ndar
     w = np.ones(n) if w is None else np.asarray(w, dtype=np.float64)
     if w.shape != (n,) or np.any(w < 0) or w.sum() <= 0:
         raise ValueError("`w` must be (N,) non-negative weights with a positive sum")
-    w = w / w.sum()
-    cp, cq = w @ P, w @ Q  # weighted centroids (3,)
-    H = (P - cp).T @ ((Q - cq) * w[:, None])  # (3, 3) weighted cross-covariance
-    U, _, Vt = np.linalg.svd(H)
-    d = np.sign(np.linalg.det(Vt.T @ U.T)) or 1.0
-    D = np.diag([1.0, 1.0, d])  # reflection guard
-    R = Vt.T @ D @ U.T
+    R, t = kabsch_batched(P, Q, w)
     T = np.eye(4)
     T[:3, :3] = R
-    T[:3, 3] = cq - R @ cp
+    T[:3, 3] = t
     return T
 
 

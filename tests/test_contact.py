@@ -5,7 +5,7 @@ import json
 
 import numpy as np
 
-from flow.data.build import ShardWriter
+from flow.dataset import ShardWriter
 from flow.data.contact import HAND_GREY, contact_gap, episode_shift, proxy_rows, snap_dataset, snap_episode
 
 T = 4

@@ -343,56 +343,6 @@ def build_episode(path: str | os.PathLike, cfg: BuildConfig, provenance: bool = 
 
 # ----------------------------------------------------------------------------- shards
 
-STR_KEYS = ("text", "op", "episode", "object_instance", "camera")
-
-
-class ShardWriter:
-    """Writes flow/dataset.py's shard format incrementally (see its module docstring)."""
-
-    def __init__(self, root: str | os.PathLike, shard_size: int = 256) -> None:
-        self.root = Path(root)
-        self.root.mkdir(parents=True, exist_ok=True)
-        self.size = shard_size
-        self.buf: list[dict[str, Any]] = []
-        self.shards: list[str] = []
-        self.split: dict[str, list[int]] = {"train": [], "val": [], "test": []}
-        self.n = 0
-        self.horizon: int | None = None
-
-    def add(self, s: dict[str, Any]) -> None:
-        self.split.setdefault(s.get("split", "train"), []).append(self.n)
-        self.n += 1
-        self.horizon = int(s["flow"].shape[1])
-        self.buf.append(s)
-        if len(self.buf) >= self.size:
-            self.flush()
-
-    def flush(self) -> None:
-        if not self.buf:
-            return
-        arrays: dict[str, np.ndarray] = {}
-        for key in ("scene", "tool", "target", "flow"):
-            arrs = [np.asarray(s[key], np.float32) for s in self.buf]
-            off = np.zeros(len(arrs) + 1, np.int64)
-            off[1:] = np.cumsum([len(a) for a in arrs])
-            arrays[key], arrays[key + "_off"] = np.concatenate(arrs, 0), off
-        for key in STR_KEYS:
-            arrays[key] = np.array([str(s.get(key, "")) for s in self.buf])
-        arrays["t0_s"] = np.array([float(s.get("t0_s", 0.0)) for s in self.buf], np.float32)
-        name = f"shard_{len(self.shards):04d}.npz"
-        np.savez(self.root / name, **arrays)
-        self.shards.append(name)
-        self.buf = []
-
-    def close(self, extra: dict[str, Any] | None = None) -> dict[str, Any]:
-        self.flush()
-        manifest = {"shards": self.shards, "split": self.split, "n": self.n,
-                    "horizon": self.horizon or HORIZON, **(extra or {})}
-        with open(self.root / "manifest.json", "w") as f:
-            json.dump(manifest, f)
-        return manifest
-
-
 def _build_job(args: tuple[str, BuildConfig]) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     path, cfg = args
     try:
@@ -405,6 +355,8 @@ def build_dataset(episodes: str | os.PathLike | Sequence[str | os.PathLike], out
                   cfg: BuildConfig, jobs: int = 1, progress: bool = True) -> dict[str, Any]:
     """Build every episode (in parallel) into shards + manifest.json under `out`."""
     from tqdm import tqdm
+
+    from flow.dataset import ShardWriter
 
     paths = [str(p) for p in (list_episodes(episodes) if isinstance(episodes, (str, os.PathLike)) else episodes)]
     wall0 = time.perf_counter()

@@ -36,7 +36,10 @@ def lift(uv: np.ndarray, depth: np.ndarray, K: np.ndarray, T_world_cam: np.ndarr
 
 
 def kabsch(A: np.ndarray, B: np.ndarray, w: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Batched weighted Kabsch: R (..., 3, 3), t (..., 3) minimising Σ w |R a + t - b|²; A, B (..., k, 3)."""
+    """Batched weighted Kabsch: R (..., 3, 3), t (..., 3) minimising Σ w |R a + t - b|²; A, B (..., k, 3).
+
+    The one Kabsch of the project: `skills.kabsch.kabsch` (the runtime's flow → SE(3)) checks its
+    inputs and calls this."""
     if w is None:
         w = np.ones(A.shape[:-1])
     w = w / np.clip(w.sum(-1, keepdims=True), 1e-12, None)
@@ -46,6 +49,7 @@ def kabsch(A: np.ndarray, B: np.ndarray, w: np.ndarray | None = None) -> tuple[n
     H = np.einsum("...k,...ki,...kj->...ij", w, Ac, Bc)
     U, _, Vt = np.linalg.svd(H)
     d = np.sign(np.linalg.det(np.swapaxes(Vt, -1, -2) @ np.swapaxes(U, -1, -2)))
+    d = np.where(d == 0, 1.0, d)  # reflection guard; a degenerate set keeps a proper rotation
     D = np.zeros(H.shape)
     D[..., 0, 0] = 1
     D[..., 1, 1] = 1

@@ -61,6 +61,11 @@ class ModelConfig:
     # start computes the same C). Off in checkpoints before stage 16.
     cross_role: bool = False
     cross_dim: int = 64
+    # Origin of the network's local frame (`flow.dataset.local_frame`; axes stay world-aligned):
+    # "queries" — the centroid of all queries (checkpoints before stage 22); "target" — the centroid of
+    # the target-role queries, so a tool query's input position is its offset from the target and the
+    # approach toward the target is a function of the input (falls back to all queries without a target).
+    frame: str = "queries"
     # transformer denoiser
     d_model: int = 64
     n_heads: int = 2
@@ -94,6 +99,7 @@ class ModelConfig:
             f"`d_model` must be divisible by `n_heads`, got {self.d_model} and {self.n_heads}",
         )
         _check(self.fusion in ("late", "early"), f"`fusion` must be 'late' or 'early', got {self.fusion!r}")
+        _check(self.frame in ("queries", "target"), f"`frame` must be 'queries' or 'target', got {self.frame!r}")
 
     @property
     def m(self) -> int:

@@ -142,7 +142,8 @@ def train_cvae(cfg: FlowConfig, samples: Sequence[dict[str, Any]] | Any, steps: 
     net = CVAENet(cfg, z_dim=z_dim, hidden=hidden)
     opt = torch.optim.AdamW(net.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
     text_enc = make_text_encoder(cfg.model.text_encoder, cfg.model.text_dim, cfg.model.text_path)
-    view = TrainView(samples, tc.n_scene, tc.n_query, cfg.diffusion.disp_scale, seed=seed + 17)
+    view = TrainView(samples, tc.n_scene, tc.n_query, cfg.diffusion.disp_scale, seed=seed + 17,
+                     frame=cfg.model.frame)
     loader = DataLoader(view, batch_size=tc.batch_size, sampler=RandomSampler(view, generator=torch.Generator().manual_seed(seed)),
                         collate_fn=collate, drop_last=len(view) >= tc.batch_size)
     gen = torch.Generator().manual_seed(seed + 1)

@@ -294,6 +294,37 @@ def test_dataset_round_trip_and_view(tmp_path):
     assert torch.allclose(batch["queries"].mean(1), torch.zeros(3, 3), atol=1e-5)
 
 
+def test_target_frame_centres_the_network_inputs_on_the_target_queries():
+    """model.frame = "target": training views and the predictor put the origin at the target queries'
+    centroid (so a tool query's input is its offset from the target); without a target role, or with
+    frame "queries", at all queries' centroid."""
+    from flow.dataset import local_frame
+
+    q = np.array([[0.0, 0, 0], [0.2, 0, 0], [1.0, 1.0, 0.0], [1.0, 0.0, 0.0]], np.float32)
+    roles = np.array([0, 0, 1, 1])
+    assert np.allclose(local_frame(q, roles, "target"), [1.0, 0.5, 0.0])
+    assert np.allclose(local_frame(q, roles, "queries"), q.mean(0))
+    assert np.allclose(local_frame(q, np.zeros(4, int), "target"), q.mean(0))  # no target: all queries
+    with pytest.raises(ValueError, match="`frame` must be 'queries' or 'target'"):
+        ModelConfig(frame="tool")
+
+    rng = np.random.default_rng(0)
+    tool0, target0 = rng.normal(0, 0.02, (6, 3)), rng.normal(0, 0.02, (2, 3)) + [0.3, 0, 0]
+    flow = np.repeat(np.concatenate([tool0, target0])[:, None], 4, 1).astype(np.float32)
+    s = {"scene": rng.normal(0, 0.1, (20, 6)).astype(np.float32), "tool": tool0.astype(np.float32),
+         "target": target0.astype(np.float32), "flow": flow, "text": "cut it"}
+    item = TrainView([s], 20, 8, 0.05, frame="target")[0]
+    assert torch.allclose(item["queries"][item["roles"] == 1].mean(0), torch.zeros(3), atol=1e-6)
+
+    cfg = tiny()
+    cfg = cfg.replace(model={"frame": "target"})
+    pred = DiffusionFlow(net=FlowNet(cfg.model).eval(), cfg=cfg)
+    qry = _query()
+    _, qin, rin, _ = pred._inputs(qry, 0)
+    assert torch.allclose(qin[0][rin[0] == 1].mean(0), torch.zeros(3), atol=1e-6)
+    assert np.allclose(qin[0, 0].numpy(), qry.tool[0] - qry.target.mean(0), atol=1e-6)
+
+
 def test_target_shift_moves_the_target_and_bends_the_tool_to_follow():
     """shift_target: target rows and the scene points by the target move by δ, points by the tool stay,
     the tool's first frame stays and its last gains δ; TrainView applies it only to the named ops'

@@ -1,8 +1,8 @@
 """`DiffusionFlow`: the trained diffusion model behind the FlowPredictor interface.
 
 predict(query, seed) → (Nq, T, 3) absolute world positions, tool rows first.
-The scene and queries are moved into a local frame centred at the queries'
-centroid (axes stay world-aligned), scenes denser than the training
+The scene and queries are moved into the model's local frame (`flow.dataset.local_frame`: the
+queries' or the target queries' centroid by `model.frame`; axes stay world-aligned), scenes denser than the training
 `n_scene` are subsampled to it (seeded) so the point density matches training, M = `n_samples` displacement sequences are
 drawn with DDIM (η = 0, `sample_steps` steps, batched as (M·Nq, m+1) token
 sequences), and the returned flow is the per-query **mean** of the M samples
@@ -51,13 +51,13 @@ class DiffusionFlow(FlowPredictor):
 
     def _inputs(self, query: FlowQuery, seed: int) -> tuple[torch.Tensor, ...]:
         q = query.queries.astype(np.float32)  # (Nq, 3)
-        centre = local_frame(q)
+        roles = np.r_[np.zeros(len(query.tool)), np.ones(len(query.target))].astype(np.int64)
+        centre = local_frame(q, roles, self.cfg.model.frame)
         scene = np.asarray(query.scene, np.float32)
         if len(scene) > self.max_scene:  # seeded subsample of very dense scenes
             scene = scene[np.sort(np.random.default_rng(seed).choice(len(scene), self.max_scene, replace=False))]
         scene = scene.copy()
         scene[:, :3] -= centre
-        roles = np.r_[np.zeros(len(query.tool)), np.ones(len(query.target))].astype(np.int64)
         dev = self.device
         return (torch.from_numpy(scene)[None].to(dev), torch.from_numpy(q - centre)[None].to(dev),
                 torch.from_numpy(roles)[None].to(dev), self.text.encode([query.text]).to(dev))

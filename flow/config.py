@@ -110,6 +110,11 @@ class ModelConfig:
         return self.fusion == "late"
 
 
+def split_ops(text: str) -> tuple[str, ...]:
+    """"cut+hang_on" / "cut,hang_on" → ("cut", "hang_on"); "" → ()."""
+    return tuple(o for o in re.split(r"[,+\s]+", text) if o)
+
+
 @dataclass
 class DiffusionConfig:
     n_steps: int = 100  # K training diffusion steps
@@ -123,6 +128,14 @@ class DiffusionConfig:
     spacing: str = "leading"  # DDIM timesteps: "leading" (i·K/S) | "linspace" (K-1 → 0)
     clip_x0: float = 4.0  # clamp of x̂_0 during sampling, normalised units (0.2 m per step; 0 = off)
     aggregate: str = "mean"  # "mean" | "medoid" over the M samples
+    # target guidance at sampling (classifier-free style): the tool rows' ε = ε_u + w (ε_c − ε_u), ε_u the
+    # prediction without the target (`flow.dataset.without_target`); 1 = the plain conditional model.
+    # Needs a model trained with `train.drop_target_p` > 0.
+    guidance: float = 1.0
+    guidance_ops: str = ""  # the ops it applies to ("cut" or "cut+hang_on"; "," also separates); "" = all
+
+    def guided_ops(self) -> tuple[str, ...]:
+        return split_ops(self.guidance_ops)
 
     def __post_init__(self) -> None:
         _check(self.n_steps >= 2, f"`n_steps` must be >= 2, got {self.n_steps}")
@@ -141,6 +154,7 @@ class DiffusionConfig:
         _nonneg("clip_x0", self.clip_x0)
         _check(self.spacing in ("leading", "linspace"), f"`spacing` must be 'leading' or 'linspace', got {self.spacing!r}")
         _check(self.aggregate in ("mean", "medoid"), f"`aggregate` must be 'mean' or 'medoid', got {self.aggregate!r}")
+        _nonneg("guidance", self.guidance)
 
 
 @dataclass
@@ -211,6 +225,10 @@ class TrainConfig:
     shift_m: float = 0.03
     shift_p: float = 0.5
     shift_near: float = 0.08
+    # condition dropout for target guidance (`diffusion.guidance`): with probability drop_target_p a
+    # clip that has both roles is shown without its target (tool queries only, the scene points by the
+    # target removed: `flow.dataset.without_target`), so the model also learns the target-free motion
+    drop_target_p: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("steps", "batch_size", "n_scene", "n_query", "log_every"):
@@ -232,6 +250,7 @@ class TrainConfig:
         _pos("shift_m", self.shift_m)
         _pos("shift_near", self.shift_near)
         _check(0.0 <= self.shift_p <= 1.0, f"`shift_p` must be in [0, 1], got {self.shift_p}")
+        _check(0.0 <= self.drop_target_p < 1.0, f"`drop_target_p` must be in [0, 1), got {self.drop_target_p}")
         for name in ("drop_clips", "boost_clips"):
             try:
                 re.compile(getattr(self, name))

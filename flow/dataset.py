@@ -341,13 +341,25 @@ def shift_target(scene: np.ndarray, tool0: np.ndarray, flow: np.ndarray, roles: 
     scene, flow = scene.copy(), flow.copy()
     tgt = flow[roles == 1, 0]
     if len(tgt):
-        d_t = np.linalg.norm(scene[:, None, :3] - tgt[None], axis=2).min(1)
-        d_o = np.linalg.norm(scene[:, None, :3] - tool0[None], axis=2).min(1) if len(tool0) else np.full(len(scene), np.inf)
-        scene[(d_t < radius) & (d_o >= radius), :3] += delta
+        scene[target_points_mask(scene[:, :3], tool0, tgt, radius), :3] += delta
     flow[roles == 1] += delta
     ramp = np.linspace(0.0, 1.0, flow.shape[1])[:, None] * delta  # (T, 3)
     flow[roles == 0] += ramp
     return scene, flow
+
+
+def target_points_mask(xyz: np.ndarray, tool0: np.ndarray, target0: np.ndarray, radius: float = 0.02) -> np.ndarray:
+    """(Ns,) bool: the scene points (xyz (Ns, 3)) within `radius` of a target query and not of a tool query."""
+    if not len(target0):
+        return np.zeros(len(xyz), bool)
+    d_t = np.linalg.norm(xyz[:, None] - target0[None], axis=2).min(1)
+    d_o = np.linalg.norm(xyz[:, None] - tool0[None], axis=2).min(1) if len(tool0) else np.full(len(xyz), np.inf)
+    return (d_t < radius) & (d_o >= radius)
+
+
+def without_target(scene: np.ndarray, tool0: np.ndarray, target0: np.ndarray, radius: float = 0.02) -> np.ndarray:
+    """The scene (Ns, 6) with the points by the target removed: what the target-free (guidance) branch sees."""
+    return scene[~target_points_mask(scene[:, :3], tool0, target0, radius)]
 
 
 class TrainView(Dataset):
@@ -360,14 +372,16 @@ class TrainView(Dataset):
     of the target's centroid has, with probability `shift_p`, its target moved by a random horizontal
     offset of up to `shift_m` and the tool's motion bent to follow it (`shift_target`): the model
     cannot predict the last approach without looking at where the target is.
-    `frame` is the model's `frame` (`local_frame`).
+    `frame` is the model's `frame` (`local_frame`). With `drop_target_p`, that share of the clips with
+    both roles is shown without the target (tool rows only, `without_target` scene): the target-free
+    branch of target guidance (`diffusion.guidance`).
     """
 
     def __init__(self, samples: Sequence[Sample] | Dataset, n_scene: int, n_query: int, disp_scale: float,
                  seed: int = 0, shift_ops: Sequence[str] = (), shift_m: float = 0.03, shift_p: float = 0.5,
-                 shift_near: float = 0.08, frame: str = "queries") -> None:
+                 shift_near: float = 0.08, frame: str = "queries", drop_target_p: float = 0.0) -> None:
         self.samples = samples
-        self.frame = frame
+        self.frame, self.drop_target_p = frame, drop_target_p
         self.n_scene, self.n_query, self.disp_scale = n_scene, n_query, disp_scale
         self.rng = np.random.default_rng(seed)
         self.shift_ops, self.shift_m, self.shift_p, self.shift_near = tuple(shift_ops), shift_m, shift_p, shift_near
@@ -394,10 +408,16 @@ class TrainView(Dataset):
         flow = np.asarray(s["flow"], np.float32)  # (Nq, T, 3)
         nt = len(s["tool"])
         roles = (np.arange(len(flow)) >= nt).astype(np.int64)
-        qi = self._pick(len(flow), self.n_query)
-        flow, roles = flow[qi], roles[qi]
-        scene = np.asarray(s["scene"], np.float32)[self._pick(len(s["scene"]), self.n_scene)].copy()
-        scene, flow = self._maybe_shift(s, scene, flow, roles)
+        if self.drop_target_p > 0 and 0 < nt < len(flow) and self.rng.random() < self.drop_target_p:
+            scene = without_target(np.asarray(s["scene"], np.float32), flow[:nt, 0], flow[nt:, 0])  # no target
+            scene = scene[self._pick(len(scene), self.n_scene)].copy()
+            qi = self._pick(nt, self.n_query)  # tool rows only
+            flow, roles = flow[qi], roles[qi]
+        else:
+            qi = self._pick(len(flow), self.n_query)
+            flow, roles = flow[qi], roles[qi]
+            scene = np.asarray(s["scene"], np.float32)[self._pick(len(s["scene"]), self.n_scene)].copy()
+            scene, flow = self._maybe_shift(s, scene, flow, roles)
         centre = local_frame(flow[:, 0], roles, self.frame)
         scene[:, :3] -= centre
         return {"scene": torch.from_numpy(scene), "queries": torch.from_numpy(flow[:, 0] - centre),

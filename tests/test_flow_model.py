@@ -325,6 +325,46 @@ def test_target_frame_centres_the_network_inputs_on_the_target_queries():
     assert np.allclose(qin[0, 0].numpy(), qry.tool[0] - qry.target.mean(0), atol=1e-6)
 
 
+def test_target_dropout_and_guidance():
+    """train.drop_target_p shows a clip as tool rows only, without the scene points by the target;
+    guidance w = 1 is the plain model, w ≠ 1 changes the tool rows only (ε_u + w (ε_c − ε_u))."""
+    from flow.dataset import without_target
+
+    rng = np.random.default_rng(0)
+    tool0, target0 = rng.normal(0, 0.01, (6, 3)), rng.normal(0, 0.01, (4, 3)) + [0.3, 0, 0]
+    scene = np.zeros((40, 6), np.float32)
+    scene[:20, :3] = target0[rng.integers(0, 4, 20)] + rng.normal(0, 0.003, (20, 3))  # on the target
+    scene[20:, :3] = rng.uniform(-0.5, 0.5, (20, 3)) + [0, 0.6, 0]  # far from both
+    assert len(without_target(scene, tool0, target0)) == 20
+    flow = np.repeat(np.concatenate([tool0, target0])[:, None], 4, 1).astype(np.float32)
+    s = {"scene": scene, "tool": tool0.astype(np.float32), "target": target0.astype(np.float32), "flow": flow,
+         "text": "cut it"}
+    item = TrainView([s], 16, 8, 0.05, drop_target_p=1.0)[0]
+    assert (item["roles"] == 0).all()
+    centre = tool0.mean(0)  # the frame of a tool-only view
+    pts = item["scene"][:, :3].numpy() + centre
+    assert np.linalg.norm(pts[:, None] - target0[None], axis=2).min() > 0.02
+    assert (TrainView([s], 16, 8, 0.05)[0]["roles"] == 1).any()
+    with pytest.raises(ValueError, match="`drop_target_p` must be in"):
+        tiny().replace(train={"drop_target_p": 1.0})
+
+    torch.manual_seed(0)
+    cfg = tiny()
+    net = FlowNet(cfg.model).eval()
+    q = _query()
+    nt = len(q.tool)
+    plain = DiffusionFlow(net=net, cfg=cfg).predict(q, seed=2)
+    assert np.array_equal(DiffusionFlow(net=net, cfg=cfg, guidance=1.0).predict(q, seed=2), plain)
+    guided = DiffusionFlow(net=net, cfg=cfg, guidance=3.0).predict(q, seed=2)
+    assert np.allclose(guided[nt:], plain[nt:], atol=1e-6) and not np.allclose(guided[:nt], plain[:nt])
+    other = "cut" if q.op != "cut" else "pour"  # guidance limited to another op: this query is plain
+    assert np.array_equal(DiffusionFlow(net=net, cfg=cfg, guidance=3.0, guidance_ops=other).predict(q, seed=2), plain)
+    assert np.array_equal(DiffusionFlow(net=net, cfg=cfg, guidance=3.0, guidance_ops=f"{other}+{q.op}").predict(q, seed=2),
+                          guided)
+    with pytest.raises(ValueError, match="`guidance` must be >= 0"):
+        DiffusionFlow(net=net, cfg=cfg, guidance=-1.0)
+
+
 def test_target_shift_moves_the_target_and_bends_the_tool_to_follow():
     """shift_target: target rows and the scene points by the target move by δ, points by the tool stay,
     the tool's first frame stays and its last gains δ; TrainView applies it only to the named ops'

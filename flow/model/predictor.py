@@ -8,6 +8,9 @@ drawn with DDIM (η = 0, `sample_steps` steps, batched as (M·Nq, m+1) token
 sequences), and the returned flow is the per-query **mean** of the M samples
 (`aggregate="mean"`, default) or the **medoid** sample (`aggregate="medoid"`:
 the sample whose whole flow has the least summed L2 distance to the others).
+With `guidance` w ≠ 1 (`diffusion.guidance`, or `--flow PATH:guidance=2`) the tool rows are denoised with
+ε_u + w (ε_c − ε_u), ε_u from the tool queries alone in the scene without the target: classifier-free
+guidance on the target (the model must be trained with `train.drop_target_p`).
 """
 from __future__ import annotations
 
@@ -15,8 +18,8 @@ import numpy as np
 import torch
 
 from flow.base import FlowPredictor, FlowQuery, register_flow
-from flow.config import FlowConfig
-from flow.dataset import local_frame
+from flow.config import FlowConfig, split_ops
+from flow.dataset import local_frame, without_target
 from flow.diffusion import Diffusion
 from flow.model.checkpoint import load_checkpoint
 from flow.model.network import FlowNet
@@ -30,7 +33,8 @@ class DiffusionFlow(FlowPredictor):
     def __init__(self, checkpoint: str | None = None, *, net: FlowNet | None = None, cfg: FlowConfig | None = None,
                  n_samples: int | None = None, sample_steps: int | None = None, aggregate: str | None = None,
                  max_scene: int | None = None, device: str = "cpu", text_encoder: TextEncoder | None = None,
-                 num_threads: int | None = None) -> None:
+                 num_threads: int | None = None, guidance: float | None = None,
+                 guidance_ops: str | None = None) -> None:
         if checkpoint is not None:
             net, cfg, _ = load_checkpoint(checkpoint, device)
         if net is None or cfg is None:
@@ -41,6 +45,11 @@ class DiffusionFlow(FlowPredictor):
         self.n_samples = n_samples or cfg.diffusion.n_samples
         self.sample_steps = sample_steps or cfg.diffusion.sample_steps
         self.aggregate = aggregate or cfg.diffusion.aggregate
+        self.guidance = float(cfg.diffusion.guidance if guidance is None else guidance)
+        if self.guidance < 0:
+            raise ValueError(f"`guidance` must be >= 0, got {self.guidance}")
+        ops = cfg.diffusion.guided_ops() if guidance_ops is None else split_ops(guidance_ops)
+        self.guidance_ops = ops  # () = every op
         if self.aggregate not in ("mean", "medoid"):
             raise ValueError(f"`aggregate` must be 'mean' or 'medoid', got {self.aggregate!r}")
         self.max_scene = max_scene or cfg.train.n_scene  # match the training point density
@@ -49,13 +58,18 @@ class DiffusionFlow(FlowPredictor):
         self.horizon = m.horizon
         self.num_threads = num_threads  # torch intra-op threads during predict (None: leave as is)
 
-    def _inputs(self, query: FlowQuery, seed: int) -> tuple[torch.Tensor, ...]:
+    def _inputs(self, query: FlowQuery, seed: int, drop_target: bool = False) -> tuple[torch.Tensor, ...]:
+        """Network inputs in the local frame; `drop_target`: the tool queries alone and the scene without
+        the points by the target (the guidance's target-free branch, as `train.drop_target_p` trains it)."""
         q = query.queries.astype(np.float32)  # (Nq, 3)
         roles = np.r_[np.zeros(len(query.tool)), np.ones(len(query.target))].astype(np.int64)
-        centre = local_frame(q, roles, self.cfg.model.frame)
         scene = np.asarray(query.scene, np.float32)
         if len(scene) > self.max_scene:  # seeded subsample of very dense scenes
             scene = scene[np.sort(np.random.default_rng(seed).choice(len(scene), self.max_scene, replace=False))]
+        if drop_target:
+            nt = len(query.tool)
+            scene, q, roles = without_target(scene, q[:nt], q[nt:]), q[:nt], roles[:nt]
+        centre = local_frame(q, roles, self.cfg.model.frame)
         scene = scene.copy()
         scene[:, :3] -= centre
         dev = self.device
@@ -71,9 +85,18 @@ class DiffusionFlow(FlowPredictor):
         nq, m = q.shape[1], self.horizon - 1
         cond = cond.expand(m_samples, -1, -1)  # (M, Nq, d_cond)
         gen = torch.Generator().manual_seed(int(seed))
+        nt = len(query.tool)
+        w = self.guidance if not self.guidance_ops or query.op in self.guidance_ops else 1.0
+        cond_u = None
+        if w != 1.0 and 0 < nt < nq:  # target guidance: the tool rows' condition without the target
+            cond_u = self.net.condition(*self._inputs(query, seed, drop_target=True)).expand(m_samples, -1, -1)
 
         def eps_fn(x: torch.Tensor, k: torch.Tensor) -> torch.Tensor:
-            return self.net.eps(x, k, cond)
+            e = self.net.eps(x, k, cond)  # (M, Nq, m, 3)
+            if cond_u is None:
+                return e
+            e_u = self.net.eps(x[:, :nt], k, cond_u)  # (M, Nt, m, 3)
+            return torch.cat([e_u + w * (e[:, :nt] - e_u), e[:, nt:]], dim=1)
 
         x0 = self.diffusion.ddim_sample(eps_fn, (m_samples, nq, m, 3), gen, self.sample_steps, device=self.device)
         disp = x0 * self.cfg.diffusion.disp_scale  # (M, Nq, m, 3) metres

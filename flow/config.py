@@ -229,6 +229,7 @@ class TrainConfig:
     # clip that has both roles is shown without its target (tool queries only, the scene points by the
     # target removed: `flow.dataset.without_target`), so the model also learns the target-free motion
     drop_target_p: float = 0.0
+    drop_target_ops: str = ""  # the ops whose clips it applies to ("cut,hang_on"); "" = every op
 
     def __post_init__(self) -> None:
         for name in ("steps", "batch_size", "n_scene", "n_query", "log_every"):

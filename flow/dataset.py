@@ -373,15 +373,16 @@ class TrainView(Dataset):
     offset of up to `shift_m` and the tool's motion bent to follow it (`shift_target`): the model
     cannot predict the last approach without looking at where the target is.
     `frame` is the model's `frame` (`local_frame`). With `drop_target_p`, that share of the clips with
-    both roles is shown without the target (tool rows only, `without_target` scene): the target-free
-    branch of target guidance (`diffusion.guidance`).
+    both roles (of the `drop_target_ops`, or of every op) is shown without the target (tool rows only,
+    `without_target` scene): the target-free branch of target guidance (`diffusion.guidance`).
     """
 
     def __init__(self, samples: Sequence[Sample] | Dataset, n_scene: int, n_query: int, disp_scale: float,
                  seed: int = 0, shift_ops: Sequence[str] = (), shift_m: float = 0.03, shift_p: float = 0.5,
-                 shift_near: float = 0.08, frame: str = "queries", drop_target_p: float = 0.0) -> None:
+                 shift_near: float = 0.08, frame: str = "queries", drop_target_p: float = 0.0,
+                 drop_target_ops: Sequence[str] = ()) -> None:
         self.samples = samples
-        self.frame, self.drop_target_p = frame, drop_target_p
+        self.frame, self.drop_target_p, self.drop_target_ops = frame, drop_target_p, tuple(drop_target_ops)
         self.n_scene, self.n_query, self.disp_scale = n_scene, n_query, disp_scale
         self.rng = np.random.default_rng(seed)
         self.shift_ops, self.shift_m, self.shift_p, self.shift_near = tuple(shift_ops), shift_m, shift_p, shift_near
@@ -408,7 +409,8 @@ class TrainView(Dataset):
         flow = np.asarray(s["flow"], np.float32)  # (Nq, T, 3)
         nt = len(s["tool"])
         roles = (np.arange(len(flow)) >= nt).astype(np.int64)
-        if self.drop_target_p > 0 and 0 < nt < len(flow) and self.rng.random() < self.drop_target_p:
+        drop = self.drop_target_p > 0 and (not self.drop_target_ops or s.get("op") in self.drop_target_ops)
+        if drop and 0 < nt < len(flow) and self.rng.random() < self.drop_target_p:
             scene = without_target(np.asarray(s["scene"], np.float32), flow[:nt, 0], flow[nt:, 0])  # no target
             scene = scene[self._pick(len(scene), self.n_scene)].copy()
             qi = self._pick(nt, self.n_query)  # tool rows only

@@ -23,7 +23,7 @@ import torch
 import torch.distributed as dist
 from torch.utils.data import DataLoader, DistributedSampler, RandomSampler, WeightedRandomSampler
 
-from flow.config import PRESETS, FlowConfig, preset
+from flow.config import PRESETS, FlowConfig, preset, split_ops
 from flow.dataset import FlowDataset, TrainView, collate, make_synthetic
 from flow.diffusion import Diffusion
 from flow.losses import total_loss
@@ -214,7 +214,8 @@ def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progr
                   file=sys.stderr)
     view = TrainView(samples, tc.n_scene, tc.n_query, cfg.diffusion.disp_scale, seed=tc.seed + 7919 * rank + step,
                      shift_ops=[o for o in tc.shift_ops.split(",") if o], shift_m=tc.shift_m, shift_p=tc.shift_p,
-                     shift_near=tc.shift_near, frame=cfg.model.frame, drop_target_p=tc.drop_target_p)
+                     shift_near=tc.shift_near, frame=cfg.model.frame, drop_target_p=tc.drop_target_p,
+                     drop_target_ops=split_ops(tc.drop_target_ops))
     if world > 1:
         sampler: Any = DistributedSampler(view, num_replicas=world, rank=rank, shuffle=True, seed=tc.seed, drop_last=True)
     elif tc.op_balance > 0 or tc.turn_balance > 0 or tc.boost_clips:  # rare ops / turning / boosted clips more often

@@ -345,6 +345,9 @@ def test_target_dropout_and_guidance():
     pts = item["scene"][:, :3].numpy() + centre
     assert np.linalg.norm(pts[:, None] - target0[None], axis=2).min() > 0.02
     assert (TrainView([s], 16, 8, 0.05)[0]["roles"] == 1).any()
+    s_cut = dict(s, op="cut")  # drop_target_ops: only the named ops' clips lose their target
+    assert (TrainView([s_cut], 16, 8, 0.05, drop_target_p=1.0, drop_target_ops=("pour",))[0]["roles"] == 1).any()
+    assert (TrainView([s_cut], 16, 8, 0.05, drop_target_p=1.0, drop_target_ops=("cut",))[0]["roles"] == 0).all()
     with pytest.raises(ValueError, match="`drop_target_p` must be in"):
         tiny().replace(train={"drop_target_p": 1.0})
 

@@ -77,6 +77,10 @@ class FlowPredictor:
     def predict(self, query: FlowQuery, seed: int = 0) -> np.ndarray:
         raise NotImplementedError
 
+    def for_op(self, op: str) -> "FlowPredictor":
+        """The predictor that answers `op` (itself; `per_op` routes ops to members)."""
+        return self
+
 
 FLOWS: dict[str, Callable[..., FlowPredictor]] = {}
 
@@ -116,6 +120,8 @@ def _registered(name: str) -> str:
     if name == "diffusion" or name.endswith(".safetensors"):
         from flow.model import predictor  # noqa: F401  (registers `diffusion`; imports torch)
         return "diffusion"
+    if name == "per_op":
+        from flow import per_op  # noqa: F401  (registers `per_op`)
     return name
 
 
@@ -127,7 +133,8 @@ def flow_option_names(name: str) -> list[str]:
     if name not in FLOWS:
         return []
     params = inspect.signature(FLOWS[name]).parameters.values()
-    return [p.name for p in params if p.kind == p.KEYWORD_ONLY or (p.default is not p.empty and p.name != "self")]
+    names = [p.name for p in params if p.kind == p.KEYWORD_ONLY or (p.default is not p.empty and p.name != "self")]
+    return [n for n in names if not n.startswith("_")] + list(getattr(FLOWS[name], "extra_options", ()))
 
 
 def make_flow(name: str, **kwargs: Any) -> FlowPredictor:
@@ -138,7 +145,9 @@ def make_flow(name: str, **kwargs: Any) -> FlowPredictor:
     if name.endswith(".safetensors"):  # --flow path/to/checkpoint.safetensors
         return FLOWS[key](checkpoint=name, **kwargs)
     if name == "diffusion" and "checkpoint" not in kwargs and "net" not in kwargs:
-        kwargs["checkpoint"] = str(SHIPPED_CHECKPOINT)
+        from flow.per_op import shipped_flow  # stage 10 for every op, the stage-25 guided model for cut
+
+        return shipped_flow(**kwargs)
     if name not in FLOWS:
         raise KeyError(f"unknown flow `{name}`; known: {', '.join(sorted(FLOWS))}")
     return FLOWS[name](**kwargs)

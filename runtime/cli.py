@@ -15,7 +15,7 @@ from typing import Any, Sequence
 from runtime.spec import RUN_DEFAULTS  # light (dataclasses only): --help stays instant
 
 GROUNDERS = ("rgbd", "oracle")
-FLOWS = ("keypoint", "diffusion")
+FLOWS = ("keypoint", "diffusion", "per_op")
 DEFAULT_FLOW = RUN_DEFAULTS["flow"]  # CONTRACTS §3: the shipped checkpoint; `keypoint` is the baseline
 
 
@@ -60,8 +60,9 @@ def _common(p: argparse.ArgumentParser, planner_help: str) -> None:
     p.add_argument("--grounder", default=RUN_DEFAULTS["grounder"], help=f"region grounder: {', '.join(GROUNDERS)} (default {RUN_DEFAULTS['grounder']}; "
                    "oracle reads simulator labels)")
     p.add_argument("--flow", default=DEFAULT_FLOW, help=f"flow predictor: {', '.join(FLOWS)} (diffusion: the "
-                   "shipped checkpoint flow/weights/bridgeact_flow.safetensors; keypoint: the straight-line "
-                   f"keypoint baseline) or a checkpoint path (*.safetensors) (default {DEFAULT_FLOW})")
+                   "shipped learned flow, flow/weights/bridgeact_flow.safetensors with stage25_guided.safetensors "
+                   "for cut; keypoint: the straight-line keypoint baseline; per_op:OP=NAME_OR_PATH,...: a "
+                   f"predictor per op) or a checkpoint path (*.safetensors) (default {DEFAULT_FLOW})")
     p.add_argument("--policy", default=RUN_DEFAULTS["policy"], help=f"policy: {', '.join(_policies())} (default {RUN_DEFAULTS['policy']})")
     p.add_argument("--embodiment", default=RUN_DEFAULTS["embodiment"], choices=EMBODIMENTS,
                    help="scripted policy: franka (default) or hand (floating two-finger hand)")
@@ -135,6 +136,10 @@ def _flow_name(spec: str) -> str:
         if bad:
             raise BadInput(f"--flow: `{name}` has no option {', '.join(f'`{k}`' for k in bad)}; "
                            f"its options: {', '.join(known) or 'none'}.")
+        if name == "per_op":  # its routes name flows or checkpoints
+            for op, route in opts.items():
+                if str(route).endswith(".safetensors") and not Path(str(route)).is_file():
+                    raise BadInput(f"--flow: per_op route {op}={route}: checkpoint does not exist.")
     return name
 
 

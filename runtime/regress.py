@@ -56,7 +56,19 @@ def label(cfg: dict[str, str], base: dict[str, str] | None = None) -> str:
         keys = ["policy", "flow"]
     else:
         keys = [k for k in CONFIG_KEYS if cfg[k] != base[k]] or list(CONFIG_KEYS)
-    return " ".join(f"{k}={Path(cfg[k]).name if k == 'flow' else cfg[k]}" for k in keys)
+    return " ".join(f"{k}={_flow_label(cfg[k]) if k == 'flow' else cfg[k]}" for k in keys)
+
+
+def _flow_label(spec: str) -> str:
+    """`runs/a/p.safetensors:guidance=2` → `p.safetensors:guidance=2`; paths in options shortened alike."""
+    name, sep, rest = spec.partition(":")
+    if not sep:
+        return Path(name).name
+    opts = []
+    for item in rest.split(","):
+        key, eq, value = item.partition("=")
+        opts.append(f"{key}={Path(value).name}" if eq else item)
+    return f"{Path(name).name}:{','.join(opts)}"
 
 
 def _one(job: tuple) -> dict[str, Any]:

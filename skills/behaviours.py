@@ -168,6 +168,9 @@ class PredictFlow(StepBehaviour):
 
             q.context.update(tool_points=tool_pts, target_points=hook_points(ctx.memory, target.object_id, target.points))
         flow = ctx.flow.predict(q, seed=ctx.seed + 7 * self.step + seed_offset)
+        if hasattr(ctx.flow, "spec_for") and not getattr(self, "_named", False):  # a predictor per op: which one
+            self._named = True
+            ctx.event(self.step, f"flow predictor for {self.op}: {ctx.flow.spec_for(self.op).rsplit('/', 1)[-1]}")
         rows = _moving_rows(self.op, nt, ng)
         self.put("flow", flow)
         self.put("flow_rows", rows)
@@ -258,14 +261,15 @@ class ExecuteFlow(StepBehaviour):
                  state: dict | None = None) -> None:
         super().__init__("Execute flow", ctx, step, reads=("flow", "flow_rows", "T_ee0", "/held", "/held_model"))
         self.op, self.predictor, self.grounders, self.done = op, predictor, ground, done
+        flow = ctx.flow.for_op(op) if hasattr(ctx.flow, "for_op") else ctx.flow  # the op's predictor (per_op)
         if max_replans is None:
-            max_replans = int(getattr(ctx.flow, "closed_loop_replans", 4))
+            max_replans = int(getattr(flow, "closed_loop_replans", 4))
         self.max_replans, self.waypoint_timeout_s = max_replans, waypoint_timeout_s
         self.constrain = constrain  # (waypoints, T_ee0) → the waypoints a held mechanism allows
         self.state = state if state is not None else {}  # the step's state: `blocked` for post-conditions
         self.t_waypoint = 0.0
         self.holding = SKILLS[op].holds is not None
-        self.predictor_horizon = int(getattr(ctx.flow, "horizon", 4)) - 1  # waypoints per prediction
+        self.predictor_horizon = int(getattr(flow, "horizon", 4)) - 1  # waypoints per prediction
 
     def _load(self) -> None:
         flow, rows, T0 = self.get("flow"), self.get("flow_rows"), self.get("T_ee0")

@@ -1,0 +1,87 @@
+"""`PerOpFlow`: a flow predictor per operation, chosen by the query's op.
+
+A specialist checkpoint can answer the ops it is better at while one general model answers the rest:
+
+    --flow per_op:cut=flow/weights/stage25_guided.safetensors                 # the rest: `diffusion`
+    --flow per_op:default=runs/p.safetensors,hang_on=keypoint,cut=runs/c.safetensors
+
+Each route is a flow name or a checkpoint path (its own embedded config; no nested options); members are
+built on the first query of their op, so a run loads only what its plan uses. The shipped `diffusion`
+flow is itself one of these: the stage-10 checkpoint for every op, the stage-25 guided checkpoint for
+cut (`SHIPPED_ROUTES`; docs/flow-model.md). Every predictor option given to the shipped flow
+(`diffusion:n_samples=8`) goes to each of its members.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from flow.base import FlowPredictor, FlowQuery, make_flow, register_flow
+from flow.data.annotate import OPS
+
+WEIGHTS = Path(__file__).resolve().parent / "weights"
+SHIPPED_DEFAULT = WEIGHTS / "bridgeact_flow.safetensors"  # stage 10: every op
+SHIPPED_ROUTES = {"cut": WEIGHTS / "stage25_guided.safetensors"}  # target guidance w 1.4, M 8 (stage 25)
+
+
+@register_flow("per_op")
+class PerOpFlow(FlowPredictor):
+    name = "per_op"
+
+    extra_options = OPS  # op=NAME_OR_PATH routes, besides `default`
+
+    def __init__(self, default: str = "diffusion", _member_options: dict[str, Any] | None = None,
+                 **routes: str) -> None:
+        bad = sorted(set(routes) - set(OPS))
+        if bad:
+            raise ValueError(f"per_op: `{bad[0]}` is not an op; routes are op=NAME_OR_PATH for ops "
+                             f"{', '.join(OPS)} (and default=NAME_OR_PATH)")
+        for spec in [default, *routes.values()]:
+            if not isinstance(spec, str) or not spec:
+                raise ValueError(f"per_op: each route must be a flow name or checkpoint path, got {spec!r}")
+            if str(spec).endswith(".safetensors") and not Path(spec).is_file():
+                raise ValueError(f"per_op: checkpoint {spec} does not exist")
+        self.default_spec, self.routes = str(default), {op: str(s) for op, s in routes.items()}
+        self.member_options = dict(_member_options or {})
+        self._members: dict[str, FlowPredictor] = {}
+        self._num_threads: int | None = None
+        head = self._member(self.default_spec)  # the interface attributes come from the default member
+        self.horizon, self.dt_s = head.horizon, head.dt_s
+        self.closed_loop_replans = head.closed_loop_replans
+
+    def _member(self, spec: str) -> FlowPredictor:
+        if spec not in self._members:
+            f = make_flow(spec, **self.member_options)
+            if self._num_threads is not None and hasattr(f, "num_threads"):
+                f.num_threads = self._num_threads
+            self._members[spec] = f
+        return self._members[spec]
+
+    def spec_for(self, op: str) -> str:
+        """The flow name or checkpoint that answers `op`."""
+        return self.routes.get(op, self.default_spec)
+
+    def for_op(self, op: str) -> FlowPredictor:
+        return self._member(self.spec_for(op)).for_op(op)
+
+    @property
+    def num_threads(self) -> int | None:  # torch intra-op threads of every member (runtime sets 1)
+        return self._num_threads
+
+    @num_threads.setter
+    def num_threads(self, n: int | None) -> None:
+        self._num_threads = n
+        for f in self._members.values():
+            if hasattr(f, "num_threads"):
+                f.num_threads = n
+
+    def predict(self, query: FlowQuery, seed: int = 0) -> np.ndarray:  # (Nq, T, 3)
+        return self.for_op(query.op).predict(query, seed)
+
+
+def shipped_flow(**member_options: Any) -> PerOpFlow:
+    """The default learned flow (`--flow diffusion`): stage 10, with the stage-25 guided model for cut."""
+    return PerOpFlow(str(SHIPPED_DEFAULT), _member_options=member_options,
+                     **{op: str(p) for op, p in SHIPPED_ROUTES.items()})

@@ -1,0 +1,78 @@
+"""`per_op`: a flow predictor per op — routing, lazy members, options, the shipped routes, CLI checks."""
+import numpy as np
+import pytest
+import torch
+
+from flow.base import FlowQuery, flow_option_names, make_flow
+from flow.config import preset
+from flow.model.checkpoint import save_checkpoint
+from flow.model.network import FlowNet
+from flow.per_op import SHIPPED_DEFAULT, SHIPPED_ROUTES, PerOpFlow
+
+
+def _query(op: str) -> FlowQuery:
+    rng = np.random.default_rng(0)
+    tool = rng.normal([0.5, -0.1, 0.2], 0.01, (24, 3))
+    target = rng.normal([0.55, 0.1, 0.04], 0.02, (8, 3))
+    scene = np.concatenate([rng.normal(0.5, 0.2, (128, 3)), rng.random((128, 3))], axis=1)
+    return FlowQuery(scene=scene, tool=tool, target=target, text=f"{op}: tool = hand, target = x", op=op)
+
+
+@pytest.fixture
+def tiny_ckpt(tmp_path):
+    torch.manual_seed(0)
+    cfg = preset("tiny")
+    path = tmp_path / "tiny.safetensors"
+    save_checkpoint(str(path), FlowNet(cfg.model).eval(), cfg, step=1)
+    return str(path)
+
+
+def test_routes_by_op_and_builds_members_lazily(tiny_ckpt):
+    f = make_flow(f"per_op:default={tiny_ckpt},cut=keypoint")
+    assert isinstance(f, PerOpFlow) and list(f._members) == [tiny_ckpt]  # only the default is built up front
+    q = _query("cut")
+    np.testing.assert_array_equal(f.predict(q, seed=1), make_flow("keypoint").predict(q, seed=1))
+    assert f.for_op("cut").name == "keypoint" and f.for_op("pour").name == "diffusion"
+    p = _query("pour")
+    assert not np.allclose(f.predict(p, seed=1), make_flow("keypoint").predict(p, seed=1))
+    np.testing.assert_array_equal(f.predict(p, seed=1), make_flow(tiny_ckpt).predict(p, seed=1))
+    f.num_threads = 1  # the runtime's one torch thread reaches every member, built or not yet
+    assert f.for_op("pour").num_threads == 1
+
+
+def test_member_options_reach_every_member(tiny_ckpt):
+    f = PerOpFlow(tiny_ckpt, _member_options={"n_samples": 3}, cut=tiny_ckpt)
+    assert f.for_op("cut").n_samples == 3 and f.for_op("open").n_samples == 3
+
+
+def test_bad_routes_are_named():
+    with pytest.raises(ValueError, match="`cutt` is not an op"):
+        make_flow("per_op:cutt=keypoint")
+    with pytest.raises(ValueError, match="does not exist"):
+        make_flow("per_op:cut=nope.safetensors")
+    assert {"default", "cut", "hang_on"} <= set(flow_option_names("per_op"))
+    assert "_member_options" not in flow_option_names("per_op")
+
+
+def test_shipped_flow_is_stage10_with_the_guided_cut_model():
+    f = make_flow("diffusion")
+    assert isinstance(f, PerOpFlow)
+    assert f.spec_for("pour") == str(SHIPPED_DEFAULT) and f.spec_for("cut") == str(SHIPPED_ROUTES["cut"])
+    cut = f.for_op("cut")
+    assert cut.guidance == pytest.approx(1.4) and cut.n_samples == 8 and cut.guidance_ops == ("cut",)
+    assert f.for_op("place").guidance == 1.0
+    assert make_flow("diffusion:n_samples=2").for_op("cut").n_samples == 2
+    assert type(make_flow(str(SHIPPED_DEFAULT))).__name__ == "DiffusionFlow"  # a path is that one model
+
+
+def test_cli_checks_per_op_routes():
+    from runtime.cli import BadInput, _flow_name
+    from runtime.regress import label
+
+    assert _flow_name("per_op:cut=keypoint") == "per_op"
+    with pytest.raises(BadInput, match="no option `cutt`"):
+        _flow_name("per_op:cutt=keypoint")
+    with pytest.raises(BadInput, match="route cut=nope.safetensors"):
+        _flow_name("per_op:cut=nope.safetensors")
+    cfg = {"policy": "affordance", "flow": "per_op:cut=flow/weights/stage25_guided.safetensors,default=keypoint"}
+    assert label(cfg) == "policy=affordance flow=per_op:cut=stage25_guided.safetensors,default=keypoint"

@@ -18,12 +18,12 @@ from typing import Any
 
 import numpy as np
 
-from flow.base import FlowPredictor, FlowQuery, make_flow, register_flow
+from flow.base import SHIPPED_CHECKPOINT, FlowPredictor, FlowQuery, make_flow, register_flow
 from flow.data.annotate import OPS
 
-WEIGHTS = Path(__file__).resolve().parent / "weights"
-SHIPPED_DEFAULT = WEIGHTS / "bridgeact_flow.safetensors"  # stage 10: every op
-SHIPPED_ROUTES = {"cut": WEIGHTS / "stage25_guided.safetensors"}  # target guidance w 1.4, M 8 (stage 25)
+# the shipped default: SHIPPED_CHECKPOINT (stage 10) for every op but these; cut: stage 25, its embedded
+# config target guidance w 1.4, M 8
+SHIPPED_ROUTES = {"cut": SHIPPED_CHECKPOINT.parent / "stage25_guided.safetensors"}
 
 
 @register_flow("per_op")
@@ -83,5 +83,5 @@ class PerOpFlow(FlowPredictor):
 
 def shipped_flow(**member_options: Any) -> PerOpFlow:
     """The default learned flow (`--flow diffusion`): stage 10, with the stage-25 guided model for cut."""
-    return PerOpFlow(str(SHIPPED_DEFAULT), _member_options=member_options,
+    return PerOpFlow(str(SHIPPED_CHECKPOINT), _member_options=member_options,
                      **{op: str(p) for op, p in SHIPPED_ROUTES.items()})

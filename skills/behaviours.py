@@ -8,6 +8,8 @@ the gripper); each behaviour declares the keys it reads and writes.
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import py_trees
 from py_trees.common import Access, Status
@@ -168,9 +170,6 @@ class PredictFlow(StepBehaviour):
 
             q.context.update(tool_points=tool_pts, target_points=hook_points(ctx.memory, target.object_id, target.points))
         flow = ctx.flow.predict(q, seed=ctx.seed + 7 * self.step + seed_offset)
-        if hasattr(ctx.flow, "spec_for") and not getattr(self, "_named", False):  # a predictor per op: which one
-            self._named = True
-            ctx.event(self.step, f"flow predictor for {self.op}: {ctx.flow.spec_for(self.op).rsplit('/', 1)[-1]}")
         rows = _moving_rows(self.op, nt, ng)
         self.put("flow", flow)
         self.put("flow_rows", rows)
@@ -198,6 +197,8 @@ class PredictFlow(StepBehaviour):
 
     def initialise(self) -> None:
         self.t_start = self.ctx.robot.sim_time  # this run of the step (a retry re-estimates the door)
+        if hasattr(self.ctx.flow, "spec_for"):  # a predictor per op: say which one answers this step
+            self.ctx.event(self.step, f"flow predictor for {self.op}: {Path(self.ctx.flow.spec_for(self.op)).name}")
 
     def update(self) -> Status:
         try:

@@ -3,11 +3,11 @@ import numpy as np
 import pytest
 import torch
 
-from flow.base import FlowQuery, flow_option_names, make_flow
+from flow.base import SHIPPED_CHECKPOINT, FlowQuery, flow_option_names, make_flow
 from flow.config import preset
 from flow.model.checkpoint import save_checkpoint
 from flow.model.network import FlowNet
-from flow.per_op import SHIPPED_DEFAULT, SHIPPED_ROUTES, PerOpFlow
+from flow.per_op import SHIPPED_ROUTES, PerOpFlow
 
 
 def _query(op: str) -> FlowQuery:
@@ -57,12 +57,12 @@ def test_bad_routes_are_named():
 def test_shipped_flow_is_stage10_with_the_guided_cut_model():
     f = make_flow("diffusion")
     assert isinstance(f, PerOpFlow)
-    assert f.spec_for("pour") == str(SHIPPED_DEFAULT) and f.spec_for("cut") == str(SHIPPED_ROUTES["cut"])
+    assert f.spec_for("pour") == str(SHIPPED_CHECKPOINT) and f.spec_for("cut") == str(SHIPPED_ROUTES["cut"])
     cut = f.for_op("cut")
     assert cut.guidance == pytest.approx(1.4) and cut.n_samples == 8 and cut.guidance_ops == ("cut",)
     assert f.for_op("place").guidance == 1.0
     assert make_flow("diffusion:n_samples=2").for_op("cut").n_samples == 2
-    assert type(make_flow(str(SHIPPED_DEFAULT))).__name__ == "DiffusionFlow"  # a path is that one model
+    assert type(make_flow(str(SHIPPED_CHECKPOINT))).__name__ == "DiffusionFlow"  # a path is that one model
 
 
 def test_cli_checks_per_op_routes():

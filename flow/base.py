@@ -28,6 +28,11 @@ CLIP_S = 1.5
 DT_S = CLIP_S / (HORIZON - 1)
 
 
+def missing_checkpoint(spec: str) -> bool:
+    """True when the flow spec names a checkpoint (`*.safetensors`) that is not a file."""
+    return str(spec).endswith(".safetensors") and not Path(str(spec)).is_file()
+
+
 HAND = "hand"  # the executor of single-object ops: a human hand in demos, the gripper at run time
 
 

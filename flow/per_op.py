@@ -13,12 +13,11 @@ cut (`SHIPPED_ROUTES`; docs/flow-model.md). Every predictor option given to the 
 """
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from flow.base import SHIPPED_CHECKPOINT, FlowPredictor, FlowQuery, make_flow, register_flow
+from flow.base import SHIPPED_CHECKPOINT, FlowPredictor, FlowQuery, make_flow, missing_checkpoint, register_flow
 from flow.data.annotate import OPS
 
 # the shipped default: SHIPPED_CHECKPOINT (stage 10) for every op but these; cut: stage 25, its embedded
@@ -41,7 +40,7 @@ class PerOpFlow(FlowPredictor):
         for spec in [default, *routes.values()]:
             if not isinstance(spec, str) or not spec:
                 raise ValueError(f"per_op: each route must be a flow name or checkpoint path, got {spec!r}")
-            if str(spec).endswith(".safetensors") and not Path(spec).is_file():
+            if missing_checkpoint(spec):
                 raise ValueError(f"per_op: checkpoint {spec} does not exist")
         self.default_spec, self.routes = str(default), {op: str(s) for op, s in routes.items()}
         self.member_options = dict(_member_options or {})

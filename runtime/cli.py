@@ -122,7 +122,7 @@ EMBODIMENTS = ("franka", "hand")
 
 def _flow_name(spec: str) -> str:
     """--flow NAME[:key=value,...] → NAME; a malformed option list is bad input."""
-    from flow.base import parse_flow_spec
+    from flow.base import missing_checkpoint, parse_flow_spec
 
     try:
         name, opts = parse_flow_spec(spec)
@@ -138,18 +138,20 @@ def _flow_name(spec: str) -> str:
                            f"its options: {', '.join(known) or 'none'}.")
         if name == "per_op":  # its routes name flows or checkpoints
             for op, route in opts.items():
-                if str(route).endswith(".safetensors") and not Path(str(route)).is_file():
+                if missing_checkpoint(route):
                     raise BadInput(f"--flow: per_op route {op}={route}: checkpoint does not exist.")
     return name
 
 
 def _check_names(args: argparse.Namespace) -> None:
+    from flow.base import missing_checkpoint
+
     for attr, known in (("grounder", GROUNDERS), ("flow", FLOWS), ("policy", _policies())):
         v = getattr(args, attr, None)
         if attr == "flow" and v is not None:
             v = _flow_name(v)
         if attr == "flow" and v is not None and v.endswith(".safetensors"):
-            if not Path(v).is_file():
+            if missing_checkpoint(v):
                 raise BadInput(f"--flow: checkpoint {v} does not exist.")
             continue
         if v is not None and v not in known:

@@ -15,6 +15,26 @@ from skills.behaviours import held_model_points
 from skills.context import SkillContext
 
 
+# A cut goes through: the knife's lowest point must come below this fraction of the fruit's seen height
+# above its support plane (the simulator splits a fruit once the edge has passed 75 % of its height; the
+# fruit's lowest *seen* point, 1–2 cm up the side a camera looks down on, let strokes that stopped at
+# 55–70 % pass)
+CUT_THROUGH = 0.8
+
+
+def _support_z(obs, xy: np.ndarray) -> float | None:
+    """Height of the observation's support plane (the table, RANSAC over the depth points) below xy."""
+    from grounding.rgbd import support_plane
+
+    pts, _ = obs.points(stride=2)
+    if len(pts) < 100:
+        return None
+    n, d0 = support_plane(pts)
+    if abs(n[2]) < 0.9:  # not a table-like plane
+        return None
+    return float(-(n[0] * xy[0] + n[1] * xy[1] + d0) / n[2])
+
+
 def _observe_region(ctx: SkillContext, oid: str):
     obs = ctx.robot.observe()
     return ctx.grounder.ground(obs, oid, ctx.text(oid))
@@ -35,6 +55,9 @@ class _Record(py_trees.behaviour.Behaviour):
                           target_bottom=float(np.percentile(tgt.points[:, 2], 3)),
                           target_radius=float(np.percentile(np.linalg.norm(tgt.points[:, :2] - tgt.centroid[:2],
                                                                            axis=1), 90)))
+        if self.step.op == "cut":  # the support plane under the fruit: how deep "through" is
+            obs = bb.get(f"/step{self.i}/obs") if bb.exists(f"/step{self.i}/obs") else None
+            self.state["support_z"] = None if obs is None else _support_z(obs, tgt.centroid[:2])
         if self.step.op == "hang_on":  # the hook's whole region: the peg for the post-condition
             from skills.hang_geometry import hook_points
 
@@ -57,7 +80,11 @@ def _post_condition(op: str, ctx: SkillContext, step: Step, state: dict) -> Call
         """The held knife's lowest point (its model from the grasp), else the TCP, with the hand at T."""
         knife = held_model_points(ctx.read("/held_model"), step.tool, T)
         z = float(T[2, 3] if knife is None else knife[:, 2].min())
-        need = state["target_bottom"] + 0.012
+        support = state.get("support_z")
+        if support is None:  # no support plane seen: the fruit's lowest seen point
+            need = state["target_bottom"] + 0.012
+        else:
+            need = support + (1.0 - CUT_THROUGH) * (state["target_top"] - support)
         if z > need:
             return f"blade at {z:.3f} m, need ≤ {need:.3f} m"
         if knife is not None:  # low, and through the fruit: the edge's low points within its footprint

@@ -77,3 +77,39 @@ def test_cut_needs_the_blade_low_and_through_the_fruit():
     T_beside[1, 3] = 0.06
     state["tcp_reached"] = [T_beside]  # low only beside it: the current pose's reason is reported
     assert "blade at" in blade_at(0.5, 0.0, 0.08)
+
+
+def test_cut_goes_through_to_the_support_plane():
+    """With the table seen, "low" is CUT_THROUGH of the fruit's seen height above it, not the fruit's lowest
+    seen point (which a camera looking down sees 1-2 cm up its side)."""
+    from skills.post_conditions import CUT_THROUGH
+
+    blade = np.c_[np.linspace(-0.05, 0.05, 21), np.zeros(21), np.zeros(21)]
+    ctx = _ctx("fruit")
+    ctx.read = lambda key: ("knife", blade) if key == "/held_model" else None
+    state = {"T_ee0": np.eye(4), "target0": np.array([0.5, 0.0, 0.03]), "target_bottom": 0.015,
+             "target_top": 0.06, "target_radius": 0.03, "support_z": 0.0}
+    check = _post_condition("cut", ctx, Step(op="cut", target="d", tool="knife"), state)
+    need = (1.0 - CUT_THROUGH) * 0.06
+
+    def blade_at(z: float) -> str | None:
+        ctx.robot.T = np.eye(4)
+        ctx.robot.T[:3, 3] = [0.5, 0.0, z]
+        return check()
+
+    assert "blade at" in blade_at(need + 0.003)  # would pass the old rule (lowest seen point + 1.2 cm)
+    assert blade_at(need - 0.001) is None
+    state["support_z"] = None  # no plane seen: the old rule
+    assert blade_at(0.025) is None
+
+
+def test_support_z_is_the_table_under_the_fruit():
+    from skills.post_conditions import _support_z
+
+    class Obs:
+        def points(self, stride: int = 1):
+            g = np.stack(np.meshgrid(np.linspace(0.2, 0.8, 60), np.linspace(-0.3, 0.3, 60)), -1).reshape(-1, 2)
+            table = np.c_[g, np.full(len(g), 0.002)]
+            return table, np.zeros_like(table)
+
+    assert abs(_support_z(Obs(), np.array([0.5, 0.0])) - 0.002) < 1e-3

@@ -1,0 +1,118 @@
+"""Where does the blade come down? The blade plane's offset from the fruit's centre in cut runs.
+
+A diagnostic for comparing flow predictors on cut: success counts over 30 seeds move in steps of
+3 %, the aim is continuous. It reads simulator poses through `RunOptions.on_tick` (privileged, a
+measurement only; the policy under test never sees it):
+
+    python benchmarks/flow/cut_aim.py --flow diffusion --flow runs/c13a/p.safetensors \
+        --scenario scenarios/cut_fruit.yaml --seeds 30 --jobs 2 --json out/cut_aim.json
+
+Per run: the signed distance of the fruit's centre from the blade plane (the blade link's y axis) at
+the blade's deepest point inside the fruit's span, in cm (the simulator splits the fruit when it is
+within 0.6 × the fruit's half width with the edge through 75 % of its height), the deepest edge
+depth reached (fraction of the fruit's height) and whether the run succeeded.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+
+
+def _aim_hook(state: dict[str, Any]):
+    """on_tick(world, tick): follow the blade over the (uncut) fruit; keep the deepest sample."""
+    import pybullet as p
+
+    from runtime.props import _blades
+    from runtime.shapes import link_frame
+
+    def on_tick(world, tick: int) -> None:
+        fruit = next((b for b in world.objects.values() if b.spec.type == "fruit"), None)
+        if fruit is None or fruit.state.get("cut"):
+            return
+        if "blades" not in state:
+            state["blades"] = _blades(world.cid)
+        lo, hi = (np.asarray(v) for v in p.getAABB(fruit.body, -1, physicsClientId=world.cid))
+        c, height = (lo + hi) / 2, hi[2] - lo[2]
+        half_w = 0.5 * min(hi[0] - lo[0], hi[1] - lo[1])
+        for kb, kl, blade_len in state["blades"]:
+            T = link_frame(kb, kl, world.cid)
+            local = T[:3, :3].T @ (c - T[:3, 3])
+            if not -0.01 <= local[0] <= blade_len + 0.01:
+                continue
+            edge_z = float((T @ np.array([local[0], 0.0, 0.0, 1.0]))[2])
+            depth = float((hi[2] - edge_z) / max(height, 1e-6))
+            near = abs(local[1]) < 2.0 * half_w  # the blade over the fruit, not passing far beside it
+            if near and depth > state.get("depth", -np.inf):
+                state.update(depth=depth, offset_m=float(local[1]), half_w_m=float(half_w))
+
+    return on_tick
+
+
+def run_one(job: tuple[str, str, int]) -> dict[str, Any]:
+    import torch
+
+    torch.set_num_threads(1)
+    from agent.plan import canonicalize
+    from runtime.executor import RunOptions, run_steps
+    from runtime.scenario import load_scenario
+
+    scenario, flow, seed = job
+    scn = load_scenario(scenario)
+    state: dict[str, Any] = {}
+    r = run_steps(scn, canonicalize(scn.steps, scn.objects), RunOptions(seed=seed, flow=flow, on_tick=_aim_hook(state)))
+    off = state.get("offset_m")
+    return {"flow": flow, "seed": seed, "success": bool(r["success"]),
+            "offset_cm": None if off is None else round(100 * off, 2),
+            "half_width_cm": None if off is None else round(100 * state["half_w_m"], 2),
+            "depth": None if off is None else round(state["depth"], 3),
+            "failure": (r["failure"] or {}).get("reason")}
+
+
+def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    offs = np.array([r["offset_cm"] for r in rows if r["offset_cm"] is not None])
+    ratio = np.array([abs(r["offset_cm"]) / r["half_width_cm"] for r in rows if r["offset_cm"] is not None])
+    return {"runs": len(rows), "success": sum(r["success"] for r in rows),
+            "median_offset_cm": round(float(np.median(offs)), 2) if len(offs) else None,
+            "median_abs_offset_cm": round(float(np.median(np.abs(offs))), 2) if len(offs) else None,
+            "within_split_band": int((ratio < 0.6).sum()), "blade_never_over_fruit": len(rows) - len(offs)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--flow", action="append", required=True, help="flow spec (repeatable)")
+    ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "cut_fruit.yaml"))
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--first-seed", type=int, default=0)
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args(argv)
+    from tqdm import tqdm
+
+    jobs = [(args.scenario, f, s) for f in args.flow for s in range(args.first_seed, args.first_seed + args.seeds)]
+    if args.jobs > 1:
+        import multiprocessing as mp
+
+        with mp.get_context("spawn").Pool(args.jobs) as pool:
+            rows = list(tqdm(pool.imap(run_one, jobs), total=len(jobs), desc="cut aim"))
+    else:
+        rows = [run_one(j) for j in tqdm(jobs, desc="cut aim")]
+    out = {"scenario": args.scenario, "seeds": [args.first_seed, args.first_seed + args.seeds - 1],
+           "summary": {f: summarise([r for r in rows if r["flow"] == f]) for f in args.flow}, "runs": rows}
+    for f, s in out["summary"].items():
+        print(f"{f}: {s}")
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(out, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -5,7 +5,7 @@ A diagnostic for comparing flow predictors on cut: success counts over 30 seeds 
 measurement only; the policy under test never sees it):
 
     python benchmarks/flow/cut_aim.py --flow diffusion --flow runs/c13a/p.safetensors \
-        --scenario scenarios/cut_fruit.yaml --seeds 30 --jobs 2 --json out/cut_aim.json
+        --scenario scenarios/cut_fruit.yaml --seeds 30 --jobs 2 --json out/cut_aim.json --png out/cut_aim.png
 
 Per run: the signed distance of the fruit's centre from the blade plane (the blade link's y axis) at
 the blade's deepest point inside the fruit's span, in cm (the simulator splits the fruit when it is
@@ -85,6 +85,36 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
             "within_split_band": int((ratio < 0.6).sum()), "blade_never_over_fruit": len(rows) - len(offs)}
 
 
+def plot(rows: list[dict[str, Any]], flows: list[str], path: str) -> None:
+    """One row of dots per flow: each run's offset in fruit half widths (the split band shaded); filled green
+    = the fruit split, red ring = not."""
+    import cv2
+
+    W, row_h, left, span = 900, 60, 300, 1.6  # x axis: offset / half width in [-span, span]
+    img = np.full((40 + row_h * len(flows), W, 3), 255, np.uint8)
+    x_of = lambda v: int(left + (np.clip(v, -span, span) + span) / (2 * span) * (W - left - 20))  # noqa: E731
+    cv2.rectangle(img, (x_of(-0.6), 0), (x_of(0.6), img.shape[0] - 30), (230, 240, 230), -1)
+    for v in (-1.0, 0.0, 1.0):
+        cv2.line(img, (x_of(v), 0), (x_of(v), img.shape[0] - 30), (180, 180, 180), 1)
+        cv2.putText(img, f"{v:+.0f}" if v else "0", (x_of(v) - 10, img.shape[0] - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1)
+    cv2.putText(img, "blade offset / fruit half width", (8, img.shape[0] - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1)
+    rng = np.random.default_rng(0)
+    for i, f in enumerate(flows):
+        y = 25 + i * row_h
+        mine = [r for r in rows if r["flow"] == f]
+        label = f"{Path(f.split(':')[0]).name}{':' + f.split(':', 1)[1] if ':' in f else ''}"
+        cv2.putText(img, f"{label[:30]} {sum(r['success'] for r in mine)}/{len(mine)}", (8, y + 5), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1)
+        for r in mine:
+            if r["offset_cm"] is None:
+                continue
+            c = (x_of(r["offset_cm"] / r["half_width_cm"]), y + int(rng.integers(-14, 15)))
+            if r["success"]:
+                cv2.circle(img, c, 5, (60, 160, 60), -1)
+            else:
+                cv2.circle(img, c, 5, (40, 40, 210), 2)
+    cv2.imwrite(path, img)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--flow", action="append", required=True, help="flow spec (repeatable)")
@@ -93,7 +123,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--png", default=None, help="draw every run's offset (one row per flow)")
+    ap.add_argument("--from-json", default=None, help="redraw --png from an earlier --json (runs nothing)")
     args = ap.parse_args(argv)
+    if args.from_json:
+        rows = json.loads(Path(args.from_json).read_text())["runs"]
+        plot(rows, args.flow, args.png)
+        return 0
     from tqdm import tqdm
 
     jobs = [(args.scenario, f, s) for f in args.flow for s in range(args.first_seed, args.first_seed + args.seeds)]
@@ -108,6 +144,8 @@ def main(argv: list[str] | None = None) -> int:
            "summary": {f: summarise([r for r in rows if r["flow"] == f]) for f in args.flow}, "runs": rows}
     for f, s in out["summary"].items():
         print(f"{f}: {s}")
+    if args.png:
+        plot(rows, args.flow, args.png)
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(out, indent=1))

@@ -200,6 +200,21 @@ def _split(b: Built, cid: int, T_blade: np.ndarray) -> None:
     st["relabel"] = True
 
 
+def blade_over_fruit(body: int, cid: int, T_blade: np.ndarray, blade_len: float) -> tuple[np.ndarray, float, bool, float]:
+    """Where a blade (its link frame T_blade: x along the edge, y its normal) is relative to a fruit body:
+    (the fruit centre in the blade frame (3,), the fruit's half width, whether the centre is within the
+    blade's span, the edge's depth below the fruit's top as a fraction of its height). The cut monitor
+    decides on these; `benchmarks/flow/cut_aim.py` measures with them."""
+    lo, hi = p.getAABB(body, -1, physicsClientId=cid)
+    c = (np.asarray(lo) + np.asarray(hi)) / 2
+    height = hi[2] - lo[2]
+    local = T_blade[:3, :3].T @ (c - T_blade[:3, 3])
+    half_w = 0.5 * min(hi[0] - lo[0], hi[1] - lo[1])
+    in_span = -0.01 <= local[0] <= blade_len + 0.01
+    edge_z = float((T_blade @ np.array([local[0], 0.0, 0.0, 1.0]))[2])
+    return local, half_w, in_span, (hi[2] - edge_z) / max(height, 1e-6)
+
+
 def _fruit_monitor(b: Built, cid: int) -> None:
     st = b.state
     if st["cut"]:
@@ -208,23 +223,16 @@ def _fruit_monitor(b: Built, cid: int) -> None:
         st["blade_list"] = _blades(cid)
         for kb, kl, _ in st["blade_list"]:  # the blade slices through; it does not push the fruit
             p.setCollisionFilterPair(kb, b.body, kl, -1, 0, physicsClientId=cid)
-    lo, hi = p.getAABB(b.body, -1, physicsClientId=cid)
-    c = (np.asarray(lo) + np.asarray(hi)) / 2
-    height = hi[2] - lo[2]
     for kb, kl, blade_len in st["blade_list"]:
         T = link_frame(kb, kl, cid)
         if T[2, 2] < 0.7:  # blade not upright (edge down)
             continue
-        local = T[:3, :3].T @ (c - T[:3, 3])
-        half_w = 0.5 * min(hi[0] - lo[0], hi[1] - lo[1])
-        in_span = -0.01 <= local[0] <= blade_len + 0.01
+        local, half_w, in_span, depth = blade_over_fruit(b.body, cid, T, blade_len)
         near = abs(local[1]) < 0.6 * max(half_w, 0.005)
         key = (kb, kl)
         if not (in_span and near):
             st["armed"].discard(key)
             continue
-        edge_z = float((T @ np.array([local[0], 0.0, 0.0, 1.0]))[2])
-        depth = (hi[2] - edge_z) / max(height, 1e-6)
         if depth <= 0.1:
             st["armed"].add(key)
         if key in st["armed"]:

@@ -28,9 +28,7 @@ sys.path.insert(0, str(ROOT))
 
 def _aim_hook(state: dict[str, Any]):
     """on_tick(world, tick): follow the blade over the (uncut) fruit; keep the deepest sample."""
-    import pybullet as p
-
-    from runtime.props import _blades
+    from runtime.props import _blades, blade_over_fruit
     from runtime.shapes import link_frame
 
     def on_tick(world, tick: int) -> None:
@@ -39,16 +37,12 @@ def _aim_hook(state: dict[str, Any]):
             return
         if "blades" not in state:
             state["blades"] = _blades(world.cid)
-        lo, hi = (np.asarray(v) for v in p.getAABB(fruit.body, -1, physicsClientId=world.cid))
-        c, height = (lo + hi) / 2, hi[2] - lo[2]
-        half_w = 0.5 * min(hi[0] - lo[0], hi[1] - lo[1])
         for kb, kl, blade_len in state["blades"]:
-            T = link_frame(kb, kl, world.cid)
-            local = T[:3, :3].T @ (c - T[:3, 3])
-            if not -0.01 <= local[0] <= blade_len + 0.01:
+            local, half_w, in_span, depth = blade_over_fruit(fruit.body, world.cid, link_frame(kb, kl, world.cid),
+                                                             blade_len)
+            if not in_span:
                 continue
-            edge_z = float((T @ np.array([local[0], 0.0, 0.0, 1.0]))[2])
-            depth = float((hi[2] - edge_z) / max(height, 1e-6))
+            depth = float(depth)
             near = abs(local[1]) < 2.0 * half_w  # the blade over the fruit, not passing far beside it
             if near and depth > state.get("depth", -np.inf):
                 state.update(depth=depth, offset_m=float(local[1]), half_w_m=float(half_w))
@@ -90,6 +84,8 @@ def plot(rows: list[dict[str, Any]], flows: list[str], path: str) -> None:
     = the fruit split, red ring = not."""
     import cv2
 
+    from runtime.regress import _flow_label
+
     W, row_h, left, span = 900, 60, 300, 1.6  # x axis: offset / half width in [-span, span]
     img = np.full((40 + row_h * len(flows), W, 3), 255, np.uint8)
     x_of = lambda v: int(left + (np.clip(v, -span, span) + span) / (2 * span) * (W - left - 20))  # noqa: E731
@@ -102,7 +98,7 @@ def plot(rows: list[dict[str, Any]], flows: list[str], path: str) -> None:
     for i, f in enumerate(flows):
         y = 25 + i * row_h
         mine = [r for r in rows if r["flow"] == f]
-        label = f"{Path(f.split(':')[0]).name}{':' + f.split(':', 1)[1] if ':' in f else ''}"
+        label = _flow_label(f)
         cv2.putText(img, f"{label[:30]} {sum(r['success'] for r in mine)}/{len(mine)}", (8, y + 5), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1)
         for r in mine:
             if r["offset_cm"] is None:

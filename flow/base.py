@@ -104,8 +104,26 @@ def parse_flow_spec(spec: str) -> tuple[str, dict[str, Any]]:
     name, sep, rest = spec.partition(":")
     if not sep or "=" not in rest:  # a plain name (or a path with a colon and no options)
         return spec, {}
+    return name, _options(rest.split(","), spec)
+
+
+ROUTE_OPTION_SEP = "@"
+
+
+def parse_route(route: str) -> tuple[str, dict[str, Any]]:
+    """A `per_op` route `NAME_OR_PATH[@key=value...]` → (NAME_OR_PATH, the member's own options), e.g.
+    `runs/c.safetensors@guidance=1.2@n_samples=8` (`@`, since commas separate the routes). An existing
+    file's path is taken whole."""
+    if ROUTE_OPTION_SEP not in route or Path(route).is_file():
+        return route, {}
+    name, *items = route.split(ROUTE_OPTION_SEP)
+    return name, _options(items, route)
+
+
+def _options(items: list[str], spec: str) -> dict[str, Any]:
+    """`key=value` items → options; values parse as int, then float, else stay strings."""
     opts: dict[str, Any] = {}
-    for item in filter(None, rest.split(",")):
+    for item in filter(None, items):
         key, eq, val = item.partition("=")
         if not eq or not key.strip().isidentifier():
             raise ValueError(f"flow option `{item}` must be key=value (in `{spec}`)")
@@ -115,7 +133,7 @@ def parse_flow_spec(spec: str) -> tuple[str, dict[str, Any]]:
                 break
             except ValueError:
                 continue
-    return name, opts
+    return opts
 
 
 def _registered(name: str) -> str:
@@ -140,6 +158,15 @@ def flow_option_names(name: str) -> list[str]:
     params = inspect.signature(FLOWS[name]).parameters.values()
     names = [p.name for p in params if p.kind == p.KEYWORD_ONLY or (p.default is not p.empty and p.name != "self")]
     return [n for n in names if not n.startswith("_")] + list(getattr(FLOWS[name], "extra_options", ()))
+
+
+def unknown_options(name: str, opts: dict[str, Any]) -> str | None:
+    """What is wrong with giving `opts` to the predictor `name` (options it does not take), or None."""
+    known = flow_option_names(name)
+    bad = [k for k in opts if k not in known]
+    if not bad:
+        return None
+    return f"`{name}` has no option {', '.join(f'`{k}`' for k in bad)}; its options: {', '.join(known) or 'none'}"
 
 
 def make_flow(name: str, **kwargs: Any) -> FlowPredictor:

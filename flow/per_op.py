@@ -5,8 +5,12 @@ A specialist checkpoint can answer the ops it is better at while one general mod
     --flow per_op:cut=flow/weights/stage25_guided.safetensors                 # the rest: `diffusion`
     --flow per_op:default=runs/p.safetensors,hang_on=keypoint,cut=runs/c.safetensors
 
-Each route is a flow name or a checkpoint path (its own embedded config; no nested options); members are
-built on the first query of their op, so a run loads only what its plan uses. The shipped `diffusion`
+Each route is a flow name or a checkpoint path (its own embedded config), optionally with options of its
+own after `@` (commas separate the routes):
+
+    --flow per_op:cut=runs/c.safetensors@guidance=1.2@n_samples=8,hang_on=keypoint
+
+Members are built on the first query of their op, so a run loads only what its plan uses. The shipped `diffusion`
 flow is itself one of these: the stage-10 checkpoint for every op, the stage-25 guided checkpoint for
 cut (`SHIPPED_ROUTES`; docs/flow-model.md). Every predictor option given to the shipped flow
 (`diffusion:n_samples=8`) goes to each of its members.
@@ -17,7 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from flow.base import SHIPPED_CHECKPOINT, FlowPredictor, FlowQuery, make_flow, missing_checkpoint, register_flow
+from flow.base import (SHIPPED_CHECKPOINT, FlowPredictor, FlowQuery, make_flow, missing_checkpoint, parse_route,
+                       register_flow, unknown_options)
 from flow.data.annotate import OPS
 
 # the shipped default: SHIPPED_CHECKPOINT (stage 10) for every op but these; cut: stage 25, its embedded
@@ -37,11 +42,8 @@ class PerOpFlow(FlowPredictor):
         if bad:
             raise ValueError(f"per_op: `{bad[0]}` is not an op; routes are op=NAME_OR_PATH for ops "
                              f"{', '.join(OPS)} (and default=NAME_OR_PATH)")
-        for spec in [default, *routes.values()]:
-            if not isinstance(spec, str) or not spec:
-                raise ValueError(f"per_op: each route must be a flow name or checkpoint path, got {spec!r}")
-            if missing_checkpoint(spec):
-                raise ValueError(f"per_op: checkpoint {spec} does not exist")
+        for op, route in [("default", default), *routes.items()]:
+            check_route(op, route)
         self.default_spec, self.routes = str(default), {op: str(s) for op, s in routes.items()}
         self.member_options = dict(_member_options or {})
         self._members: dict[str, FlowPredictor] = {}
@@ -50,13 +52,14 @@ class PerOpFlow(FlowPredictor):
         self.horizon, self.dt_s = head.horizon, head.dt_s
         self.closed_loop_replans = head.closed_loop_replans
 
-    def _member(self, spec: str) -> FlowPredictor:
-        if spec not in self._members:
-            f = make_flow(spec, **self.member_options)
+    def _member(self, route: str) -> FlowPredictor:
+        if route not in self._members:
+            spec, own = parse_route(route)  # the route's own options win over those given to per_op
+            f = make_flow(spec, **{**self.member_options, **own})
             if self._num_threads is not None and hasattr(f, "num_threads"):
                 f.num_threads = self._num_threads
-            self._members[spec] = f
-        return self._members[spec]
+            self._members[route] = f
+        return self._members[route]
 
     def spec_for(self, op: str) -> str:
         """The flow name or checkpoint that answers `op`."""
@@ -78,6 +81,18 @@ class PerOpFlow(FlowPredictor):
 
     def predict(self, query: FlowQuery, seed: int = 0) -> np.ndarray:  # (Nq, T, 3)
         return self.for_op(query.op).predict(query, seed)
+
+
+def check_route(op: str, route: Any) -> None:
+    """ValueError naming what is wrong with the route `op=route` (`NAME_OR_PATH[@key=value...]`)."""
+    if not isinstance(route, str) or not route:
+        raise ValueError(f"per_op: each route must be a flow name or checkpoint path, got {route!r}")
+    spec, own = parse_route(route)
+    if missing_checkpoint(spec):
+        raise ValueError(f"per_op: route {op}={route}: checkpoint {spec} does not exist")
+    wrong = unknown_options(spec, own) if own else None
+    if wrong:
+        raise ValueError(f"per_op: route {op}={route}: {wrong}")
 
 
 def shipped_flow(**member_options: Any) -> PerOpFlow:

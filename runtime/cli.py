@@ -61,8 +61,8 @@ def _common(p: argparse.ArgumentParser, planner_help: str) -> None:
                    "oracle reads simulator labels)")
     p.add_argument("--flow", default=DEFAULT_FLOW, help=f"flow predictor: {', '.join(FLOWS)} (diffusion: the "
                    "shipped learned flow, flow/weights/bridgeact_flow.safetensors with stage25_guided.safetensors "
-                   "for cut; keypoint: the straight-line keypoint baseline; per_op:OP=NAME_OR_PATH,...: a "
-                   f"predictor per op) or a checkpoint path (*.safetensors) (default {DEFAULT_FLOW})")
+                   "for cut; keypoint: the straight-line keypoint baseline; per_op:OP=NAME_OR_PATH[@key=value...],...: a "
+                   f"predictor per op, each with its own options after @) or a checkpoint path (*.safetensors) (default {DEFAULT_FLOW})")
     p.add_argument("--policy", default=RUN_DEFAULTS["policy"], help=f"policy: {', '.join(_policies())} (default {RUN_DEFAULTS['policy']})")
     p.add_argument("--embodiment", default=RUN_DEFAULTS["embodiment"], choices=EMBODIMENTS,
                    help="scripted policy: franka (default) or hand (floating two-finger hand)")
@@ -122,24 +122,26 @@ EMBODIMENTS = ("franka", "hand")
 
 def _flow_name(spec: str) -> str:
     """--flow NAME[:key=value,...] → NAME; a malformed option list is bad input."""
-    from flow.base import missing_checkpoint, parse_flow_spec
+    from flow.base import parse_flow_spec
 
     try:
         name, opts = parse_flow_spec(spec)
     except ValueError as e:
         raise BadInput(f"--flow: {e}. Write e.g. `diffusion:aggregate=medoid,n_samples=8`.") from None
     if opts:
-        from flow.base import flow_option_names
+        from flow.base import unknown_options
 
-        known = flow_option_names(name)
-        bad = [k for k in opts if k not in known]
-        if bad:
-            raise BadInput(f"--flow: `{name}` has no option {', '.join(f'`{k}`' for k in bad)}; "
-                           f"its options: {', '.join(known) or 'none'}.")
-        if name == "per_op":  # its routes name flows or checkpoints
+        wrong = unknown_options(name, opts)
+        if wrong:
+            raise BadInput(f"--flow: {wrong}.")
+        if name == "per_op":  # its routes name flows or checkpoints, each with options of its own after `@`
+            from flow.per_op import check_route
+
             for op, route in opts.items():
-                if missing_checkpoint(route):
-                    raise BadInput(f"--flow: per_op route {op}={route}: checkpoint does not exist.")
+                try:
+                    check_route(op, route)
+                except ValueError as e:
+                    raise BadInput(f"--flow: {e}. Write e.g. `per_op:cut=PATH@guidance=1.2@n_samples=8`.") from None
     return name
 
 

@@ -76,3 +76,34 @@ def test_cli_checks_per_op_routes():
         _flow_name("per_op:cut=nope.safetensors")
     cfg = {"policy": "affordance", "flow": "per_op:cut=flow/weights/stage25_guided.safetensors,default=keypoint"}
     assert label(cfg) == "policy=affordance flow=per_op:cut=stage25_guided.safetensors,default=keypoint"
+
+
+def test_routes_take_options_of_their_own(tiny_ckpt):
+    from flow.base import parse_route
+
+    assert parse_route(f"{tiny_ckpt}@n_samples=3@guidance=1.2") == (tiny_ckpt, {"n_samples": 3, "guidance": 1.2})
+    assert parse_route("keypoint") == ("keypoint", {})
+    f = make_flow(f"per_op:default={tiny_ckpt},cut={tiny_ckpt}@n_samples=3@guidance=1.2")
+    cut, pour = f.for_op("cut"), f.for_op("pour")
+    assert cut is not pour and (cut.n_samples, cut.guidance) == (3, 1.2)
+    assert (pour.n_samples, pour.guidance) == (make_flow(tiny_ckpt).n_samples, 1.0)  # the default's own config
+    # a route's own options win over those given to every member
+    g = PerOpFlow(tiny_ckpt, _member_options={"n_samples": 5}, cut=f"{tiny_ckpt}@n_samples=2")
+    assert g.for_op("cut").n_samples == 2 and g.for_op("open").n_samples == 5
+    with pytest.raises(ValueError, match="has no option `guidanse`"):
+        make_flow(f"per_op:cut={tiny_ckpt}@guidanse=2")
+
+
+def test_cli_checks_route_options(tiny_ckpt):
+    from runtime.cli import BadInput, _flow_name
+    from runtime.regress import label
+
+    assert _flow_name(f"per_op:cut={tiny_ckpt}@guidance=1.2") == "per_op"
+    with pytest.raises(BadInput, match="route cut=.*has no option `guidanse`"):
+        _flow_name(f"per_op:cut={tiny_ckpt}@guidanse=1.2")
+    with pytest.raises(BadInput, match="must be key=value"):
+        _flow_name(f"per_op:cut={tiny_ckpt}@1.2")
+    with pytest.raises(BadInput, match="checkpoint nope.safetensors does not exist"):
+        _flow_name("per_op:cut=nope.safetensors@guidance=1.2")
+    cfg = {"policy": "affordance", "flow": f"per_op:cut={tiny_ckpt}@guidance=1.2"}
+    assert label(cfg) == "policy=affordance flow=per_op:cut=tiny.safetensors@guidance=1.2"

@@ -61,3 +61,29 @@ def hung_state(w, what: str, on: str) -> tuple[float, bool]:
     others = [w.table, w.robot.body] + [x.body for oid, x in w.objects.items() if oid not in (what, on)]
     free = not any(_touching(w, b.body, o) for o in others)
     return lo, bool(on_peg and free and lo > 0.005)
+
+
+def ring_on_peg(w, mug: str, hook: str) -> dict[str, float | bool]:
+    """Where a mug's handle ring is against a hook's peg (privileged; diagnostics only).
+
+    The hole centre's offset (m) from its rest point — the scripted demonstrator's goal, min(4 cm,
+    0.4 × the peg's length) in from the tip with the ring's top bar on the peg — `along` the peg (+ toward
+    the tip), `across` it (horizontal, z × peg) and `up`; `turn_deg`, the angle of the hole's axis from the
+    peg's (0: threadable); `through`, whether the peg passes through the ring's opening within its length.
+    """
+    mb, hb = w.objects[mug], w.objects[hook]
+    P = part_frame(w, hook, "peg")  # T_world_peg, origin on the peg's axis at the post
+    e = P[:3, :3] @ np.asarray(hb.state["peg_dir_local"], float)  # post → tip
+    L, peg_half = float(hb.state["peg_length"]), float(hb.state["peg_half"])
+    tip = P[:3, 3] + e * L
+    H = part_frame(w, mug, "handle")  # T_world_handle: x radial, y the hole's axis, z up the mug
+    hole = (H @ np.r_[np.asarray(mb.state["hole_local"], float), 1.0])[:3]
+    hr, hh = mb.state["hole_half"]
+    on = tip - e * min(0.04, 0.4 * L)
+    d = hole - np.r_[on[:2], P[2, 3] + peg_half - hh - 0.003]
+    s = float((hole - P[:3, 3]) @ e)  # along the peg from the post
+    r = H[:3, :3].T @ (hole - (P[:3, 3] + e * np.clip(s, 0.0, L)))  # the peg's axis from the hole, handle frame
+    turn = float(np.degrees(np.arccos(min(1.0, abs(float(H[:3, 1] @ e))))))
+    through = bool(0.0 <= s <= L and abs(r[0]) < hr - peg_half and abs(r[2]) < hh - peg_half and turn < 45.0)
+    return {"along": float(d @ e), "across": float(d @ np.cross([0.0, 0.0, 1.0], e)), "up": float(d[2]),
+            "turn_deg": turn, "through": through}

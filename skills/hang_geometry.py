@@ -146,6 +146,28 @@ def turn_to_peg(handle_dir: np.ndarray, peg_dir: np.ndarray) -> float:
     return min(((t + np.pi) % (2 * np.pi) - np.pi for t in turns), key=abs)
 
 
+STOPPER_CLEAR_M = 0.012  # the hole's centre at least this far in from the tip: past the stopper
+THREAD_TURN_DEG = 35.0  # the ring's hole axis at most this far from the peg's
+
+
+def threaded(H: MugHandle, P: Peg) -> str | None:
+    """None when the peg runs through the handle ring, past the tip's stopper and short of the post —
+    let go there, the mug drops onto the peg and hangs — else what is missing."""
+    L = float(np.linalg.norm(P.tip - P.root))
+    rel = H.hole - P.tip
+    s = float(rel @ P.direction)  # > 0: beyond the tip
+    lat = float(np.linalg.norm(rel[:2] - s * P.direction[:2]))  # off the peg's axis, horizontally
+    dz = float(H.hole[2] - P.root[2])
+    turn = abs(np.degrees(turn_to_peg(H.direction, P.direction)))
+    if not -L + H.r_wall < s < -STOPPER_CLEAR_M:
+        return f"ring {s * 100:+.1f} cm from the tip along the peg, need {-L * 100 + H.r_wall * 100:.1f} to {-STOPPER_CLEAR_M * 100:.1f}"
+    if lat > H.hole_half[0] - P.half or abs(dz) > H.hole_half[1] - P.half:
+        return f"peg outside the ring ({lat * 100:.1f} cm beside, {dz * 100:+.1f} cm above its axis)"
+    if turn > THREAD_TURN_DEG:
+        return f"ring turned {turn:.0f}° from the peg"
+    return None
+
+
 def threading_height(P: Peg) -> float:
     """Hole-centre height for threading: midway between the peg's bottom and the stopper's top."""
     return (P.root[2] - P.half + P.stopper_top) / 2

@@ -149,15 +149,18 @@ def _post_condition(op: str, ctx: SkillContext, step: Step, state: dict) -> Call
             if any(cut_at(T) is None for T in state.get("tcp_reached", [])):
                 return None
             return cut_at(ctx.robot.tcp())
-        if op == "hang_on":  # the ring's hole at its rest on the peg (the held model at the TCP); hung: the Check
-            from skills.hang_geometry import mug_handle, peg_geometry, rest_point
+        if op == "hang_on":  # the ring's hole at its rest on the peg, or the peg through the ring past the
+            # stopper (let go there, it drops onto the peg), from the held model at the TCP; hung: the Check
+            from skills.hang_geometry import mug_handle, peg_geometry, rest_point, threaded
 
             mug = held_model_points(ctx.read("/held_model"), step.tool, ctx.robot.tcp())
             if mug is None or "target_points" not in state:
                 return None
-            H = mug_handle(mug)
-            d = float(np.linalg.norm(H.hole - rest_point(H, peg_geometry(state["target_points"]))))
-            return None if d < 0.012 else f"handle ring {d * 100:.1f} cm from its rest on the peg"
+            H, P = mug_handle(mug), peg_geometry(state["target_points"])
+            d = float(np.linalg.norm(H.hole - rest_point(H, P)))
+            if d < 0.012 or threaded(H, P) is None:
+                return None
+            return f"handle ring {d * 100:.1f} cm from its rest on the peg"
         raise ValueError(f"no post-condition for `{op}`")
 
     return check

@@ -157,3 +157,20 @@ def test_hang_keypoints_thread_the_ring_along_the_peg():
     H2 = replace(H, hole=g3, direction=np.array([0.0, 1.0, 0.0]))
     (m, _), (on, _), (rest, yaw) = hang_keypoints(H2, P)  # lined up: slide over the peg, lower onto it
     assert (on - P.tip) @ P.direction < -0.02 and rest[2] < on[2] and abs(yaw) < 0.01
+
+
+def test_threaded_is_the_peg_through_the_ring_past_the_stopper():
+    from dataclasses import replace
+
+    from skills.hang_geometry import THREAD_TURN_DEG, mug_handle, peg_geometry, threaded
+
+    H, P = mug_handle(_synthetic_mug(90.0)), peg_geometry(_synthetic_hook(180.0))  # handle +y: hole axis along x
+    on_peg = P.tip - P.direction * 0.04 + [0, 0, 0.0]
+    assert threaded(replace(H, hole=on_peg), P) is None
+    assert "from the tip" in threaded(replace(H, hole=P.tip + P.direction * 0.03), P)  # beyond the tip
+    assert "from the tip" in threaded(replace(H, hole=P.tip - P.direction * 0.005), P)  # at the stopper
+    assert "outside the ring" in threaded(replace(H, hole=on_peg + [0, 0.03, 0]), P)  # beside the peg
+    assert "outside the ring" in threaded(replace(H, hole=on_peg + [0, 0, 0.03]), P)  # above it
+    a = np.radians(90.0 + THREAD_TURN_DEG + 10)
+    assert "turned" in threaded(replace(H, hole=on_peg, direction=np.array([np.cos(a), np.sin(a), 0.0])), P)
+

@@ -87,26 +87,49 @@ def test_hung_negative_on_the_table():
         w.close()
 
 
+def _hang_on_peg(w) -> None:
+    """Put the mug on the hook's peg by hand, hanging by its handle ring."""
+    m, h = w.objects["mug"], w.objects["hook"]
+    peg = p.getLinkState(h.body, h.parts["peg"], physicsClientId=w.cid)[4]
+    # Mug turned so its handle (+y) hole axis runs along the peg (−x): handle pointing −y after a
+    # 180° turn; the ring's top bar rests on the peg 4 cm from its tip.
+    R = np.array(p.getMatrixFromQuaternion(p.getQuaternionFromEuler([0, 0, np.pi]))).reshape(3, 3)
+    hole_local = np.array([0, m.spec.size["radius"] - 0.002, m.height / 2]) + \
+        np.array([0, m.state["hole_local"][0], 0])
+    hole_goal = np.array([peg[0] - 0.06, peg[1], peg[2] + 0.006 - m.state["hole_half"][1]])
+    base = hole_goal - R @ hole_local
+    com = base + R @ np.array([0, 0, 0.3 * m.height])
+    p.resetBasePositionAndOrientation(m.body, com.tolist(), p.getQuaternionFromEuler([0, 0, np.pi]),
+                                      physicsClientId=w.cid)
+    w.settle(1.5)
+
+
 def test_hung_positive_on_the_peg():
     w = make_world([{"id": "mug", "type": "mug", "position": [0.45, -0.15, 0.0]},
                     {"id": "hook", "type": "hook", "position": [0.68, 0.12, 0.0]}])
     try:
-        m, h = w.objects["mug"], w.objects["hook"]
-        peg = p.getLinkState(h.body, h.parts["peg"], physicsClientId=w.cid)[4]
-        # Mug turned so its handle (+y) hole axis runs along the peg (−x): handle pointing −y after a
-        # 180° turn; the ring's top bar rests on the peg 4 cm from its tip.
-        R = np.array(p.getMatrixFromQuaternion(p.getQuaternionFromEuler([0, 0, np.pi]))).reshape(3, 3)
-        hole_local = np.array([0, m.spec.size["radius"] - 0.002, m.height / 2]) + \
-            np.array([0, m.state["hole_local"][0], 0])
-        hole_goal = np.array([peg[0] - 0.06, peg[1], peg[2] + 0.006 - m.state["hole_half"][1]])
-        base = hole_goal - R @ hole_local
-        com = base + R @ np.array([0, 0, 0.3 * m.height])
-        p.resetBasePositionAndOrientation(m.body, com.tolist(), p.getQuaternionFromEuler([0, 0, np.pi]),
-                                          physicsClientId=w.cid)
-        w.settle(1.5)
+        _hang_on_peg(w)
         r = _one(w, "hung", what="mug", on="hook")
         assert r["holds"], r
         assert r["value"] > 0.05
+    finally:
+        w.close()
+
+
+def test_ring_on_peg_measures_the_ring_against_its_rest():
+    """The hang_on diagnostic's geometry (benchmarks/flow/hang_aim.py): on the table the ring is far from
+    its rest and the peg is not through it; hung by hand, the peg is through it, near the rest, aligned."""
+    from runtime.props_state import ring_on_peg
+
+    w = make_world([{"id": "mug", "type": "mug", "position": [0.45, -0.15, 0.0]},
+                    {"id": "hook", "type": "hook", "position": [0.68, 0.12, 0.0]}])
+    try:
+        r = ring_on_peg(w, "mug", "hook")
+        assert not r["through"] and np.linalg.norm([r["along"], r["across"], r["up"]]) > 0.2
+        _hang_on_peg(w)
+        r = ring_on_peg(w, "mug", "hook")
+        assert r["through"] and r["turn_deg"] < 10, r
+        assert abs(r["along"]) < 0.015 and abs(r["across"]) < 0.015 and abs(r["up"]) < 0.015, r
     finally:
         w.close()
 

@@ -14,7 +14,6 @@ depth reached (fraction of the fruit's height) and whether the run succeeded.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
@@ -24,6 +23,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # scenario_runs
 
 
 def _aim_hook(state: dict[str, Any]):
@@ -51,17 +51,11 @@ def _aim_hook(state: dict[str, Any]):
 
 
 def run_one(job: tuple[str, str, int]) -> dict[str, Any]:
-    import torch
-
-    torch.set_num_threads(1)
-    from agent.plan import canonicalize
-    from runtime.executor import RunOptions, run_steps
-    from runtime.scenario import load_scenario
+    from scenario_runs import run_with_hook
 
     scenario, flow, seed = job
-    scn = load_scenario(scenario)
     state: dict[str, Any] = {}
-    r = run_steps(scn, canonicalize(scn.steps, scn.objects), RunOptions(seed=seed, flow=flow, on_tick=_aim_hook(state)))
+    r = run_with_hook(scenario, flow, seed, _aim_hook(state))
     off = state.get("offset_m")
     return {"flow": flow, "seed": seed, "success": bool(r["success"]),
             "offset_cm": None if off is None else round(100 * off, 2),
@@ -112,39 +106,17 @@ def plot(rows: list[dict[str, Any]], flows: list[str], path: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--flow", action="append", required=True, help="flow spec (repeatable)")
-    ap.add_argument("--scenario", default=str(ROOT / "scenarios" / "cut_fruit.yaml"))
-    ap.add_argument("--seeds", type=int, default=10)
-    ap.add_argument("--first-seed", type=int, default=0)
-    ap.add_argument("--jobs", type=int, default=1)
-    ap.add_argument("--json", default=None)
-    ap.add_argument("--png", default=None, help="draw every run's offset (one row per flow)")
-    ap.add_argument("--from-json", default=None, help="redraw --png from an earlier --json (runs nothing)")
+    from scenario_runs import parser, report, run_all
+
+    ap = parser(__doc__.splitlines()[0], str(ROOT / "scenarios" / "cut_fruit.yaml"),
+                "draw every run's offset (one row per flow)")
     args = ap.parse_args(argv)
     if args.from_json:
-        rows = json.loads(Path(args.from_json).read_text())["runs"]
-        plot(rows, args.flow, args.png)
+        plot(json.loads(Path(args.from_json).read_text())["runs"], args.flow, args.png)
         return 0
-    from tqdm import tqdm
-
     jobs = [(args.scenario, f, s) for f in args.flow for s in range(args.first_seed, args.first_seed + args.seeds)]
-    if args.jobs > 1:
-        import multiprocessing as mp
-
-        with mp.get_context("spawn").Pool(args.jobs) as pool:
-            rows = list(tqdm(pool.imap(run_one, jobs), total=len(jobs), desc="cut aim"))
-    else:
-        rows = [run_one(j) for j in tqdm(jobs, desc="cut aim")]
-    out = {"scenario": args.scenario, "seeds": [args.first_seed, args.first_seed + args.seeds - 1],
-           "summary": {f: summarise([r for r in rows if r["flow"] == f]) for f in args.flow}, "runs": rows}
-    for f, s in out["summary"].items():
-        print(f"{f}: {s}")
-    if args.png:
-        plot(rows, args.flow, args.png)
-    if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(out, indent=1))
+    rows = run_all(run_one, jobs, args.jobs, "cut aim")
+    report(args, rows, summarise, lambda: plot(rows, args.flow, args.png))
     return 0
 
 

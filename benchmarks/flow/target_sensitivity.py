@@ -6,7 +6,10 @@ For N clips of an op, each checkpoint predicts the clip as recorded and again wi
 within 2 cm of a target query and not within 2 cm of a tool query all move (the 32 target queries do not
 cover the object, so a few of its scene points may stay behind: a lower bound on what a model could
 see). Reported per checkpoint: how far the tool rows' mean predicted displacement (first → last frame) changed, as a fraction of the shift (1: the tool follows the target
-fully; 0: it ignores where the target is). Same clips, seeds and M for every checkpoint.
+fully; 0: it ignores where the target is). Same clips, seeds and M for every checkpoint. Also by how far
+the tool starts from the target (horizontal distance between the role centroids at the clip's first
+frame, `--bins`): the last approach (the near bins) is where following decides cut and hang_on, and
+the median over all clips is mostly the carry from afar.
 
 Also, on clips that start right after a perturbation of `data record --perturb` (the correction: the
 episode folders' meta.json `skip` windows), how much of the demonstrated horizontal correction the
@@ -40,6 +43,21 @@ def _moved_target(s: dict, shift: np.ndarray) -> dict:
     return dict(s, scene=scene, target=flow[nt:, 0].copy(), flow=flow)
 
 
+def _start_distance(flow: np.ndarray, nt: int) -> float:
+    """Horizontal distance (m) between the tool rows' and the target rows' centroids at the first frame."""
+    return float(np.linalg.norm((flow[:nt, 0].mean(0) - flow[nt:, 0].mean(0))[:2]))
+
+
+def _by_distance(dist: list[float], vals: list[float], edges: list[float]) -> dict[str, dict]:
+    d, v = np.asarray(dist), np.asarray(vals)
+    out = {}
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        m = (d >= lo) & (d < hi)
+        out[f"{lo * 100:g}-{hi * 100:g}cm"] = {"clips": int(m.sum()),
+                                                "median": round(float(np.median(v[m])), 3) if m.any() else None}
+    return out
+
+
 def _tool_disp(flow: np.ndarray, nt: int) -> np.ndarray:
     return flow[:nt, -1].mean(0) - flow[:nt, 0].mean(0)
 
@@ -59,6 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--shift", type=float, default=0.04)
     ap.add_argument("--episodes", default=None, help="the episode folders (meta.json skip windows): correction clips")
     ap.add_argument("--checkpoint", action="append", required=True, metavar="NAME=PATH")
+    ap.add_argument("--bins", default="0,0.05,0.1,0.2,1", help="start-distance bin edges (m) for the by-distance table")
     ap.add_argument("--json")
     a = ap.parse_args(argv)
     ds = FlowDataset(a.data, a.split)
@@ -66,9 +85,11 @@ def main(argv: list[str] | None = None) -> int:
     idx = np.random.default_rng(0).permutation(np.flatnonzero(ops == a.op))[: a.n]
     preds = {n: DiffusionFlow(checkpoint=p, num_threads=2) for n, p in (c.split("=", 1) for c in a.checkpoint)}
     follow: dict[str, list[float]] = {n: [] for n in preds}
+    dist: list[float] = []  # per clip, twice (x and y shifts), matching follow's entries
     for i in tqdm(idx, desc="shifted target", leave=False):
         s = float32_sample(ds[int(i)])
         nt = len(s["tool"])
+        dist += [_start_distance(s["flow"], nt)] * 2
         for n, p in preds.items():
             base = _tool_disp(p.predict(to_query(s), seed=1), nt)
             for axis in (0, 1):
@@ -79,8 +100,13 @@ def main(argv: list[str] | None = None) -> int:
     out: dict = {"data": a.data, "split": a.split, "op": a.op, "clips": len(idx), "shift_m": a.shift,
                  "follow_fraction": {n: {"median": round(float(np.median(v)), 3), "mean": round(float(np.mean(v)), 3)}
                                      for n, v in follow.items()}}
+    edges = [float(x) for x in a.bins.split(",")]
+    out["follow_by_start_distance"] = {n: _by_distance(dist, v, edges) for n, v in follow.items()}
     print(f"{a.op}: tool motion change / target shift ({a.shift * 100:g} cm in x and in y, {len(idx)} clips): " +
           ", ".join(f"{n} median {v['median']:.2f}" for n, v in out["follow_fraction"].items()))
+    for b in next(iter(out["follow_by_start_distance"].values())):
+        print(f"  tool starting {b} from the target: " + ", ".join(
+            f"{n} {t[b]['median']} ({t[b]['clips'] // 2} clips)" for n, t in out["follow_by_start_distance"].items()))
     if a.episodes:
         pushed = {}  # episode → when its push ended (s); the scripts push once
         for f in glob.glob(os.path.join(a.episodes, "*", "meta.json")):

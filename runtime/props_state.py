@@ -63,24 +63,40 @@ def hung_state(w, what: str, on: str) -> tuple[float, bool]:
     return lo, bool(on_peg and free and lo > 0.005)
 
 
+def peg_axis(w, hook: str) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+    """A hook's peg: (T_world_peg, origin on the peg's axis at the post; e (3,), post → tip; its length;
+    its tip (3,))."""
+    hb = w.objects[hook]
+    P = part_frame(w, hook, "peg")
+    e = P[:3, :3] @ np.asarray(hb.state["peg_dir_local"], float)
+    L = float(hb.state["peg_length"])
+    return P, e, L, P[:3, 3] + e * L
+
+
+def ring_rest(w, mug: str, hook: str, axis: tuple) -> np.ndarray:
+    """Where hang_on brings a mug's handle ring (its hole centre, (3,)) on the peg (`peg_axis` → axis):
+    min(4 cm, 0.4 × the peg's length) in from the tip, the ring's top bar pressing on the peg — the scripted
+    demonstrator's goal, and what `ring_on_peg` measures from."""
+    P, e, L, tip = axis
+    on = tip - e * min(0.04, 0.4 * L)
+    return np.r_[on[:2], P[2, 3] + w.objects[hook].state["peg_half"] - w.objects[mug].state["hole_half"][1] - 0.003]
+
+
 def ring_on_peg(w, mug: str, hook: str) -> dict[str, float | bool]:
     """Where a mug's handle ring is against a hook's peg (privileged; diagnostics only).
 
-    The hole centre's offset (m) from its rest point — the scripted demonstrator's goal, min(4 cm,
-    0.4 × the peg's length) in from the tip with the ring's top bar on the peg — `along` the peg (+ toward
-    the tip), `across` it (horizontal, z × peg) and `up`; `turn_deg`, the angle of the hole's axis from the
-    peg's (0: threadable); `through`, whether the peg passes through the ring's opening within its length.
+    The hole centre's offset (m) from its rest point (`ring_rest`) `along` the peg (+ toward the tip),
+    `across` it (horizontal, z × peg) and `up`; `turn_deg`, the angle of the hole's axis from the peg's
+    (0: threadable); `through`, whether the peg passes through the ring's opening within its length.
     """
     mb, hb = w.objects[mug], w.objects[hook]
-    P = part_frame(w, hook, "peg")  # T_world_peg, origin on the peg's axis at the post
-    e = P[:3, :3] @ np.asarray(hb.state["peg_dir_local"], float)  # post → tip
-    L, peg_half = float(hb.state["peg_length"]), float(hb.state["peg_half"])
-    tip = P[:3, 3] + e * L
+    axis = peg_axis(w, hook)
+    P, e, L, _ = axis
+    peg_half = float(hb.state["peg_half"])
     H = part_frame(w, mug, "handle")  # T_world_handle: x radial, y the hole's axis, z up the mug
     hole = (H @ np.r_[np.asarray(mb.state["hole_local"], float), 1.0])[:3]
     hr, hh = mb.state["hole_half"]
-    on = tip - e * min(0.04, 0.4 * L)
-    d = hole - np.r_[on[:2], P[2, 3] + peg_half - hh - 0.003]
+    d = hole - ring_rest(w, mug, hook, axis)
     s = float((hole - P[:3, 3]) @ e)  # along the peg from the post
     r = H[:3, :3].T @ (hole - (P[:3, 3] + e * np.clip(s, 0.0, L)))  # the peg's axis from the hole, handle frame
     turn = float(np.degrees(np.arccos(min(1.0, abs(float(H[:3, 1] @ e))))))

@@ -146,6 +146,14 @@ def turn_to_peg(handle_dir: np.ndarray, peg_dir: np.ndarray) -> float:
     return min(((t + np.pi) % (2 * np.pi) - np.pi for t in turns), key=abs)
 
 
+def along_peg(hole: np.ndarray, P: Peg) -> tuple[float, float]:
+    """A point (3,) against the peg: (how far beyond the tip along it, > 0 past the tip; how far off its
+    axis horizontally), metres."""
+    rel = hole - P.tip
+    s = float(rel @ P.direction)
+    return s, float(np.linalg.norm(rel[:2] - s * P.direction[:2]))
+
+
 STOPPER_CLEAR_M = 0.012  # the hole's centre at least this far in from the tip: past the stopper
 THREAD_TURN_DEG = 35.0  # the ring's hole axis at most this far from the peg's
 
@@ -154,9 +162,7 @@ def threaded(H: MugHandle, P: Peg) -> str | None:
     """None when the peg runs through the handle ring, past the tip's stopper and short of the post —
     let go there, the mug drops onto the peg and hangs — else what is missing."""
     L = float(np.linalg.norm(P.tip - P.root))
-    rel = H.hole - P.tip
-    s = float(rel @ P.direction)  # > 0: beyond the tip
-    lat = float(np.linalg.norm(rel[:2] - s * P.direction[:2]))  # off the peg's axis, horizontally
+    s, lat = along_peg(H.hole, P)
     dz = float(H.hole[2] - P.root[2])
     turn = abs(np.degrees(turn_to_peg(H.direction, P.direction)))
     if not -L + H.r_wall < s < -STOPPER_CLEAR_M:
@@ -192,9 +198,7 @@ def hang_keypoints(H: MugHandle, P: Peg) -> list[tuple[np.ndarray, float]]:
     z_in = threading_height(P)
     rest = rest_point(H, P)
     h = H.hole
-    rel = h - P.tip
-    s = float(rel @ P.direction)  # > 0: beyond the tip
-    lat = float(np.linalg.norm(rel[:2] - s * P.direction[:2]))
+    s, lat = along_peg(h, P)
     lined_up = lat < 0.5 * H.hole_half[0] and abs(h[2] - z_in) < 0.5 * (H.hole_half[1] - P.half)
     L = float(np.linalg.norm(P.tip - P.root))
     if lined_up and -L < s < 0.08:

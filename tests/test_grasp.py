@@ -165,7 +165,7 @@ def test_threaded_is_the_peg_through_the_ring_past_the_stopper():
     from skills.hang_geometry import THREAD_TURN_DEG, mug_handle, peg_geometry, threaded
 
     H, P = mug_handle(_synthetic_mug(90.0)), peg_geometry(_synthetic_hook(180.0))  # handle +y: hole axis along x
-    on_peg = P.tip - P.direction * 0.04 + [0, 0, 0.0]
+    on_peg = P.tip - P.direction * 0.04
     assert threaded(replace(H, hole=on_peg), P) is None
     assert "from the tip" in threaded(replace(H, hole=P.tip + P.direction * 0.03), P)  # beyond the tip
     assert "from the tip" in threaded(replace(H, hole=P.tip - P.direction * 0.005), P)  # at the stopper
@@ -173,4 +173,3 @@ def test_threaded_is_the_peg_through_the_ring_past_the_stopper():
     assert "outside the ring" in threaded(replace(H, hole=on_peg + [0, 0, 0.03]), P)  # above it
     a = np.radians(90.0 + THREAD_TURN_DEG + 10)
     assert "turned" in threaded(replace(H, hole=on_peg, direction=np.array([np.cos(a), np.sin(a), 0.0])), P)
-

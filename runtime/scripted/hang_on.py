@@ -18,6 +18,7 @@ from typing import Callable, Iterator
 
 import numpy as np
 
+from runtime.props_state import peg_axis, ring_rest
 from runtime.scripted.core import (Gripper, Move, ScriptContext, ScriptFailure, Wait, aabb, offset, part,
                                    require_held, rotate_about, translated)
 from runtime.spec import Step
@@ -38,10 +39,8 @@ def script(sc: ScriptContext, step: Step, i: int):
     mug, hook = step.tool, step.target
     require_held(sc, mug)
     mb, hb = sc.world.objects[mug], sc.world.objects[hook]
-    P = part(sc, hook, "peg")
-    e = P[:3, :3] @ np.asarray(hb.state["peg_dir_local"], float)  # from the post toward the tip
-    L = hb.state["peg_length"]
-    tip = P[:3, 3] + e * L
+    axis = peg_axis(sc.world, hook)
+    P, e, L, tip = axis  # e: from the post toward the tip
     peg_top = hb.state["peg_half"]
     # Lift well above the peg.
     lo, _ = aabb(sc, mug)
@@ -65,7 +64,6 @@ def script(sc: ScriptContext, step: Step, i: int):
         T[:3, 3] = hole_goal - T[:3, :3] @ T_ee_hole[:3]
         return T
 
-    hh = mb.state["hole_half"][1]
     # Threading height: the ring's top bar clears the tip stopper, its bottom bar the peg.
     z_in = P[2, 3] + (hb.state["stopper_h"] - peg_top) / 2
     beyond = tip + e * 0.04
@@ -74,10 +72,9 @@ def script(sc: ScriptContext, step: Step, i: int):
         yield from _push_off_course(sc, pert, tcp_for, tip, beyond, e, z_in, angs[k])
     yield Move(tcp_for(np.array([beyond[0], beyond[1], z_in + 0.05])), speed=0.6)
     yield Move(tcp_for(np.array([beyond[0], beyond[1], z_in])), speed=0.4)
-    on = tip - e * min(0.04, 0.4 * L)
+    on = ring_rest(sc.world, mug, hook, axis)  # the hole's top bar presses on the peg
     yield Move(tcp_for(np.array([on[0], on[1], z_in])), speed=0.15, tol=0.008, timeout=5.0)
-    rest = P[2, 3] + peg_top - hh - 0.003  # the hole's top bar presses on the peg
-    yield Move(tcp_for(np.array([on[0], on[1], rest])), speed=0.1, tol=1.0, timeout=3.0)
+    yield Move(tcp_for(on), speed=0.1, tol=1.0, timeout=3.0)
     require_held(sc, mug)
     # Swing about the peg into the hanging pose: centre of mass straight below the contact.
     import pybullet as pb

@@ -24,7 +24,11 @@ from skills.registry import SKILLS
 
 
 class StepBehaviour(py_trees.behaviour.Behaviour):
-    """Base: knows its step index, the context and a blackboard client."""
+    """Base: knows its step index, the context and a blackboard client. A behaviour that moves the arm
+    (`moves_arm`) holds it when interrupted while RUNNING; resetting one that already finished (a memory
+    Selector clearing the failed branch before a recovery) leaves the recovery's motion alone."""
+
+    moves_arm = False
 
     def __init__(self, name: str, ctx: SkillContext, step: int,
                  reads: tuple[str, ...] = (), writes: tuple[str, ...] = ()) -> None:
@@ -47,6 +51,10 @@ class StepBehaviour(py_trees.behaviour.Behaviour):
 
     def put(self, k: str, v) -> None:
         self.bb.set(self.key(k), v, overwrite=True)
+
+    def terminate(self, new_status: Status) -> None:
+        if self.moves_arm and new_status == Status.INVALID and self.status == Status.RUNNING:
+            self.ctx.robot.hold()
 
     def fail(self, reason: str) -> Status:
         self.feedback_message = reason
@@ -137,7 +145,6 @@ class PredictFlow(StepBehaviour):
         super().__init__("Predict flow", ctx, step, reads=("tool_region", "target_region", "obs", "/held_model"),
                          writes=("flow", "flow_rows", "T_ee0", "door"))
         self.op, self.params, self.text, self.nq = op, params, text, n_queries
-        self.attempt = 0
 
     def predict(self, seed_offset: int = 0) -> Status:
         ctx = self.ctx
@@ -254,6 +261,7 @@ class ExecuteFlow(StepBehaviour):
     """
 
     stall_window, stall_m, stall_deg, rotation_snr = 3, 0.015, 5.0, 2.0
+    moves_arm = True
     yaw_free_ops = ("place",)  # a placed object may turn about the vertical: the arm's reach decides
 
     def __init__(self, ctx: SkillContext, step: int, op: str, predictor: PredictFlow, ground: list[Ground],
@@ -376,7 +384,3 @@ class ExecuteFlow(StepBehaviour):
         T = self.starts[-1]
         turn = Rotation.from_matrix(T_before[:3, :3].T @ T[:3, :3]).magnitude()
         return bool(np.linalg.norm(T[:3, 3] - T_before[:3, 3]) >= self.stall_m or np.degrees(turn) >= self.stall_deg)
-
-    def terminate(self, new_status: Status) -> None:
-        if new_status == Status.INVALID:
-            self.ctx.robot.hold()

@@ -116,5 +116,5 @@ class PreContact(py_trees.behaviour.Behaviour):
         return Status.SUCCESS
 
     def terminate(self, new_status: Status) -> None:
-        if new_status == Status.INVALID:
+        if new_status == Status.INVALID and self.status == Status.RUNNING:  # interrupted mid-motion
             self.ctx.robot.hold()

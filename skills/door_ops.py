@@ -54,6 +54,8 @@ class PushDoorDown(StepBehaviour):
     door's inner face near its top edge, push it along its arc to the step's fraction, lift off and
     judge the angle from a fresh observation. SUCCESS at once for other doors / small fractions."""
 
+    moves_arm = True
+
     V_LIN = 0.35  # m/s at speed 1 (runtime.control.Limits.v_lin)
 
     def __init__(self, ctx: SkillContext, step: int, object_id: str, params: dict, release: Release) -> None:
@@ -161,7 +163,3 @@ class PushDoorDown(StepBehaviour):
         except Exception as e:  # Unreachable and friends: report, never crash the tree
             return self.fail(f"{self.phase}: {e}")
         return Status.RUNNING
-
-    def terminate(self, new_status: Status) -> None:
-        if new_status == Status.INVALID:
-            self.ctx.robot.hold()

@@ -155,6 +155,8 @@ class ExecuteGrasp(StepBehaviour):
     The hand comes down onto the pregrasp from above everything grounded on the table (open
     doors, drawers): straight-line TCP moves through the scene would run into them."""
 
+    moves_arm = True
+
     PHASES = ("open", "lift", "above", "pregrasp", "approach", "close", "verify")
     V_LIN = 0.35  # m/s, the controller's TCP speed at speed 1 (runtime.control.Limits.v_lin)
 
@@ -243,10 +245,6 @@ class ExecuteGrasp(StepBehaviour):
             return self.fail(f"{self.phase}: {e}")
         self.feedback_message = self.phase
         return Status.RUNNING
-
-    def terminate(self, new_status: Status) -> None:
-        if new_status == Status.INVALID:
-            self.ctx.robot.hold()
 
 
 class GraspLost(StepBehaviour):

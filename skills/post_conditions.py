@@ -158,9 +158,10 @@ def _post_condition(op: str, ctx: SkillContext, step: Step, state: dict) -> Call
                 return None
             H, P = mug_handle(mug), peg_geometry(state["target_points"])
             d = float(np.linalg.norm(H.hole - rest_point(H, P)))
-            if d < 0.012 or threaded(H, P) is None:
+            why = threaded(H, P)
+            if d < 0.012 or why is None:
                 return None
-            return f"handle ring {d * 100:.1f} cm from its rest on the peg"
+            return f"handle ring {d * 100:.1f} cm from its rest on the peg, not threaded: {why}"
         raise ValueError(f"no post-condition for `{op}`")
 
     return check

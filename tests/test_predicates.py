@@ -119,17 +119,26 @@ def test_hung_positive_on_the_peg():
 def test_ring_on_peg_measures_the_ring_against_its_rest():
     """The hang_on diagnostic's geometry (benchmarks/flow/hang_aim.py): on the table the ring is far from
     its rest and the peg is not through it; hung by hand, the peg is through it, near the rest, aligned."""
+    import sys
+    from pathlib import Path
+
     from runtime.props_state import ring_on_peg
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks" / "flow"))
+    from hang_aim import _true_threaded  # the --oracle-release rule on the true ring
 
     w = make_world([{"id": "mug", "type": "mug", "position": [0.45, -0.15, 0.0]},
                     {"id": "hook", "type": "hook", "position": [0.68, 0.12, 0.0]}])
     try:
         r = ring_on_peg(w, "mug", "hook")
         assert not r["through"] and np.linalg.norm([r["along"], r["across"], r["up"]]) > 0.2
+        assert not _true_threaded(w, "mug", "hook", r)
         _hang_on_peg(w)
         r = ring_on_peg(w, "mug", "hook")
         assert r["through"] and r["turn_deg"] < 10, r
         assert abs(r["along"]) < 0.015 and abs(r["across"]) < 0.015 and abs(r["up"]) < 0.015, r
+        assert _true_threaded(w, "mug", "hook", r)
+        assert not _true_threaded(w, "mug", "hook", dict(r, along=r["along"] + 0.035))  # at the stopper
     finally:
         w.close()
 

@@ -148,3 +148,38 @@ def test_dropped_cup_is_regrasped(root):
     assert r["faults"] and r["faults"][0]["type"] == "drop"
     assert r["steps"][1]["recoveries"] == 1 and "regrasp" in r["steps"][1]["recovery_log"][0]
     assert r["success"], r["failure"]
+
+
+class HoldingRobot(FakeRobot):
+    def __init__(self, width=0.02):
+        super().__init__(width)
+        self.holds = 0
+
+    def hold(self):
+        self.holds += 1
+
+
+def test_a_finished_motion_reset_by_the_selector_does_not_stop_the_recovery():
+    """A memory Selector clears its failed branch (stop → INVALID) on the tick after the recovery began
+    moving: only a behaviour interrupted while RUNNING holds the arm."""
+    from skills.behaviours import StepBehaviour
+
+    class Move(StepBehaviour):
+        moves_arm = True
+
+        def __init__(self, ctx, statuses):
+            super().__init__("move", ctx, 0)
+            self.statuses = list(statuses)
+
+        def update(self):
+            return self.statuses.pop(0)
+
+    robot = HoldingRobot()
+    done = Move(_ctx(robot), [Status.FAILURE])
+    done.tick_once()
+    done.stop(Status.INVALID)
+    assert robot.holds == 0
+    running = Move(_ctx(robot), [Status.RUNNING])
+    running.tick_once()
+    running.stop(Status.INVALID)
+    assert robot.holds == 1

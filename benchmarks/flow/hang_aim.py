@@ -10,7 +10,12 @@ report, "handle ring X cm from its rest", is the camera's estimate). It reads si
 Per run (`runtime.props_state.ring_on_peg`): the hole centre's offset from its rest on the peg — along
 the peg (+ toward the tip), across it and up, cm — and the turn of the hole's axis from the peg's, at the
 closest approach to the rest (while the mug is off the table) and at the end of the run; whether the peg
-ever passed through the ring; success.
+ever passed through the ring; the mug's largest turn in the hand since the lift (`slip_deg`: the held
+model the policy carries assumes none); success.
+
+`--oracle-release` bounds what better perception of the held mug could give: the step also lets go
+when the *simulator* says the peg runs through the ring past the stopper (the policy's own rule,
+`skills.hang_geometry.threaded`, on the true ring) — a measurement, never a policy.
 """
 from __future__ import annotations
 
@@ -28,8 +33,21 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # scenario_runs
 FIELDS = ("along", "across", "up")
 
 
+def _true_threaded(world, mug: str, hook: str, r: dict[str, Any]) -> bool:
+    """`threaded()`'s rule on the true ring (`ring_on_peg` → r): through, past the stopper, short of the post."""
+    from skills.hang_geometry import STOPPER_CLEAR_M, THREAD_TURN_DEG
+
+    L = float(world.objects[hook].state["peg_length"])
+    s_tip = r["along"] - min(0.04, 0.4 * L)  # from the tip along the peg, < 0 in from it (ring_rest)
+    r_wall = float(world.objects[mug].spec.size["radius"])
+    return bool(r["through"] and -L + r_wall < s_tip < -STOPPER_CLEAR_M and r["turn_deg"] <= THREAD_TURN_DEG)
+
+
 def _ring_hook(state: dict[str, Any]):
-    """on_tick(world, tick): the ring against the peg, every 5th tick; keep the closest and the last."""
+    """on_tick(world, tick): the ring against the peg, every 5th tick; keep the closest and the last, the
+    largest in-hand turn of the mug since the lift, and whether the true ring is threaded now."""
+    from scipy.spatial.transform import Rotation
+
     from runtime.props_state import ring_on_peg
 
     def on_tick(world, tick: int) -> None:
@@ -46,6 +64,13 @@ def _ring_hook(state: dict[str, Any]):
         lifted = world.object_aabb(mug)[0][2] > 0.01
         if lifted and dist < state.get("closest", {}).get("dist", np.inf):
             state["closest"] = dict(r, dist=dist)
+        state["threaded_now"] = _true_threaded(world, mug, hook, r)
+        if world.in_gripper(mug):  # T_ee_mug against its value at the lift
+            T_ee_mug = np.linalg.inv(world.robot.tcp()) @ world.object_pose(mug)
+            if not lifted or "T_ee_mug0" not in state:
+                state["T_ee_mug0"] = T_ee_mug
+            turn = Rotation.from_matrix(T_ee_mug[:3, :3] @ state["T_ee_mug0"][:3, :3].T).magnitude()
+            state["slip_deg"] = max(state.get("slip_deg", 0.0), float(np.degrees(turn)))
 
     return on_tick
 
@@ -57,15 +82,37 @@ def _cm(r: dict[str, Any] | None) -> dict[str, Any] | None:
             "through": r["through"]}
 
 
-def run_one(job: tuple[str, str, int]) -> dict[str, Any]:
+def _oracle_release(state: dict[str, Any]):
+    """skills.ops._post_condition, with hang_on's also passing while the true ring is threaded."""
+    import skills.ops as ops
+
+    orig = ops._post_condition
+
+    def post_condition(op, ctx, step, st):
+        check = orig(op, ctx, step, st)
+        if op != "hang_on":
+            return check
+        return lambda: None if state.get("threaded_now") else check()
+
+    return ops, orig, post_condition
+
+
+def run_one(job: tuple) -> dict[str, Any]:
     from scenario_runs import run_with_hook
 
-    scenario, flow, seed, policy = job
+    scenario, flow, seed, policy, oracle = job
     state: dict[str, Any] = {}
-    r = run_with_hook(scenario, flow, seed, _ring_hook(state), policy)
+    if oracle:
+        ops, orig, patched = _oracle_release(state)
+        ops._post_condition = patched
+    try:
+        r = run_with_hook(scenario, flow, seed, _ring_hook(state), policy)
+    finally:
+        if oracle:
+            ops._post_condition = orig
     return {"flow": flow, "seed": seed, "success": bool(r["success"]), "closest": _cm(state.get("closest")),
             "end": _cm(state.get("last")), "ever_through": bool(state.get("through", False)),
-            "failure": (r["failure"] or {}).get("reason")}
+            "slip_deg": round(state.get("slip_deg", 0.0), 1), "failure": (r["failure"] or {}).get("reason")}
 
 
 def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
@@ -73,7 +120,8 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
     med = lambda k: round(float(np.median([c[k] for c in near])), 2) if near else None  # noqa: E731
     return {"runs": len(rows), "success": sum(r["success"] for r in rows),
             "ever_through": sum(r["ever_through"] for r in rows),
-            "closest_median_cm": {k: med(k) for k in (*FIELDS, "dist")}, "closest_median_turn_deg": med("turn_deg")}
+            "closest_median_cm": {k: med(k) for k in (*FIELDS, "dist")}, "closest_median_turn_deg": med("turn_deg"),
+            "slip_deg_median": round(float(np.median([r.get("slip_deg", 0.0) for r in rows])), 1) if rows else None}
 
 
 def plot(rows: list[dict[str, Any]], flows: list[str], path: str, labels: list[str] | None = None) -> None:
@@ -116,6 +164,8 @@ def main(argv: list[str] | None = None) -> int:
                 "draw every run's closest approach (one panel per flow)")
     ap.add_argument("--policy", default="affordance", help="scripted: the demonstrator, a check of the measure")
     ap.add_argument("--labels", default=None, help="comma-separated panel names for the --png, one per --flow")
+    ap.add_argument("--oracle-release", action="store_true",
+                    help="also let go when the simulator says the ring is threaded (an upper bound, not a policy)")
     args = ap.parse_args(argv)
     labels = args.labels.split(",") if args.labels else None
     if labels is not None and len(labels) != len(args.flow):
@@ -123,7 +173,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.from_json:
         plot(json.loads(Path(args.from_json).read_text())["runs"], args.flow, args.png, labels)
         return 0
-    jobs = [(args.scenario, f, s, args.policy) for f in args.flow for s in range(args.first_seed, args.first_seed + args.seeds)]
+    jobs = [(args.scenario, f, s, args.policy, args.oracle_release) for f in args.flow
+            for s in range(args.first_seed, args.first_seed + args.seeds)]
     rows = run_all(run_one, jobs, args.jobs, "hang aim")
     report(args, rows, summarise, lambda: plot(rows, args.flow, args.png, labels))
     return 0

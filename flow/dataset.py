@@ -130,14 +130,24 @@ def split_by_instance(samples: Sequence[Sample], val: float = 0.1, test: float =
     return out
 
 
-def tool_turn_deg(tool_flow: np.ndarray) -> float:
-    """tool_flow (Nt, T, 3) → degrees of the rigid rotation (Kabsch) taking frame 0 to frame T-1."""
+def tool_rotation(tool_flow: np.ndarray) -> np.ndarray:
+    """tool_flow (Nt, T, 3) → R (3, 3): the rigid rotation (Kabsch) taking frame 0 to frame T-1 (world axes)."""
     from flow.data.lift import kabsch
 
     if len(tool_flow) < 3:
-        return 0.0
+        return np.eye(3)
     R, _ = kabsch(tool_flow[:, 0].astype(np.float64), tool_flow[:, -1].astype(np.float64))
+    return R
+
+
+def rotation_deg(R: np.ndarray) -> float:
+    """The angle (degrees) of a rotation matrix (3, 3)."""
     return float(np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1.0, 1.0))))
+
+
+def tool_turn_deg(tool_flow: np.ndarray) -> float:
+    """tool_flow (Nt, T, 3) → degrees of the rigid rotation (Kabsch) taking frame 0 to frame T-1."""
+    return rotation_deg(tool_rotation(tool_flow))
 
 
 class FlowDataset(Dataset):

@@ -119,6 +119,16 @@ def _turned(deg: float, n: int = 8, T: int = 4) -> np.ndarray:
     return np.stack(out, 1)
 
 
+def test_turn_error_is_the_angle_between_predicted_and_demonstrated_turns():
+    """benchmarks/flow/tool_turn.py's per-clip error: a turn the wrong way by the same amount is twice off."""
+    from flow.dataset import rotation_deg, tool_rotation
+
+    R_demo = tool_rotation(_turned(30.0))
+    assert abs(rotation_deg(tool_rotation(_turned(30.0)) @ R_demo.T)) < 1e-6
+    assert abs(rotation_deg(tool_rotation(_turned(-30.0)) @ R_demo.T) - 60.0) < 1e-6
+    assert abs(rotation_deg(tool_rotation(_turned(0.0)) @ R_demo.T) - 30.0) < 1e-6
+
+
 def test_tool_turn_and_turn_balance_weights(tmp_path):
     from flow.config import TrainConfig
     from flow.dataset import FlowDataset, tool_turn_deg

@@ -4,7 +4,9 @@ held object turned; a flow that translates well can still not turn it).
 For up to N clips per op of a dataset split, the rigid rotation (Kabsch, first → last frame) of the
 clip's tool rows in the ground truth and in each checkpoint's prediction (`DiffusionFlow.predict`:
 the mean of its M samples, what the robot executes), in degrees. Same clips, seeds and M for every
-checkpoint. For pour also: of the clips tipping the cup on toward the target, how many predictions tip
+checkpoint. Magnitudes alike can still turn the wrong way, so also per clip the *error*: the angle of
+R_pred · R_demo^T (0: the demonstrated turn exactly), its median, and of the clips that turn > 10° how
+many predictions come within half the demonstrated turn. For pour also: of the clips tipping the cup on toward the target, how many predictions tip
 it on too (not back upright: `flow.data.phases.pour_turns_back`).
 
   python benchmarks/flow/tool_turn.py --data data/grow/all --split train --per-op 40 \
@@ -27,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     from tqdm import tqdm
 
     from flow.data.phases import pour_turns_back
-    from flow.dataset import FlowDataset, float32_sample, tool_turn_deg
+    from flow.dataset import FlowDataset, float32_sample, rotation_deg, tool_rotation
     from flow.model.evaluate import to_query
     from flow.model.predictor import DiffusionFlow
 
@@ -49,26 +51,45 @@ def main(argv: list[str] | None = None) -> int:
     # pour: of the clips that tip the cup on toward the target (> 10°, flow.data.phases), how many
     # predictions tip it on too (> 5°, not back) — a model trained on the way back as well turns either way
     tips_on: dict[str, list[bool]] = {n: [] for n in preds}
+    errs: dict[str, dict[str, list[float]]] = {o: {n: [] for n in preds} for o in want}  # per clip, degrees
+    within: dict[str, dict[str, list[bool]]] = {o: {n: [] for n in preds} for o in want}  # turning clips
     for o in want:
         for i in tqdm(picks[o], desc=o, leave=False):
             s = float32_sample(ds[i])
             nt = len(s["tool"])
-            demo = tool_turn_deg(s["flow"][:nt])
+            R_demo = tool_rotation(s["flow"][:nt])
+            demo = rotation_deg(R_demo)
             rows[o]["demonstrated"].append(demo)
             on = o == "pour" and demo > 10.0 and not pour_turns_back(s["flow"][:nt], s["target"])
             for n, p in preds.items():
                 f = p.predict(to_query(s), seed=i)
-                rows[o][n].append(tool_turn_deg(f[:nt]))
+                R = tool_rotation(f[:nt])
+                rows[o][n].append(rotation_deg(R))
+                err = rotation_deg(R @ R_demo.T)
+                errs[o][n].append(err)
+                if demo > 10.0:
+                    within[o][n].append(err < 0.5 * demo)
                 if on:
                     tips_on[n].append(rows[o][n][-1] > 5.0 and not pour_turns_back(f[:nt], s["target"]))
     table = {o: {k: {"median_deg": round(float(np.median(v)), 1), "p90_deg": round(float(np.percentile(v, 90)), 1)}
                  for k, v in r.items() if v} | {"n": len(r["demonstrated"])} for o, r in rows.items()}
+    for o in want:
+        for n in preds:
+            if errs[o][n]:
+                table[o][n].update(error_median_deg=round(float(np.median(errs[o][n])), 1),
+                                   turning_clips=len(within[o][n]), within_half=int(sum(within[o][n])))
     cols = ["demonstrated", *preds]
     print("| op | n | " + " | ".join(f"{c} median / p90 (°)" for c in cols) + " |")
     print("|---|---|" + "---|" * len(cols))
     for o, t in table.items():
         if t["n"]:
             print(f"| {o} | {t['n']} | " + " | ".join(f"{t[c]['median_deg']} / {t[c]['p90_deg']}" for c in cols) + " |")
+    print("\n| op | " + " | ".join(f"{n}: error median (°), within half of a > 10° turn" for n in preds) + " |")
+    print("|---|" + "---|" * len(preds))
+    for o, t in table.items():
+        if t["n"]:
+            print(f"| {o} | " + " | ".join(f"{t[n]['error_median_deg']}, {t[n]['within_half']}/{t[n]['turning_clips']}"
+                                           for n in preds) + " |")
     pour_on = {n: {"clips": len(v), "tipped_on": int(sum(v))} for n, v in tips_on.items()}
     if any(v["clips"] for v in pour_on.values()):
         print("pour clips tipping the cup on toward the target: predictions that tip it on too — " +

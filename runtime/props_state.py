@@ -73,12 +73,17 @@ def peg_axis(w, hook: str) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
     return P, e, L, P[:3, 3] + e * L
 
 
+def ring_rest_inset(L: float) -> float:
+    """How far in from the tip of a peg of length L (m) the ring's rest is: min(4 cm, 0.4 L)."""
+    return min(0.04, 0.4 * L)
+
+
 def ring_rest(w, mug: str, hook: str, axis: tuple) -> np.ndarray:
     """Where hang_on brings a mug's handle ring (its hole centre, (3,)) on the peg (`peg_axis` → axis):
-    min(4 cm, 0.4 × the peg's length) in from the tip, the ring's top bar pressing on the peg — the scripted
+    `ring_rest_inset` in from the tip, the ring's top bar pressing on the peg — the scripted
     demonstrator's goal, and what `ring_on_peg` measures from."""
     P, e, L, tip = axis
-    on = tip - e * min(0.04, 0.4 * L)
+    on = tip - e * ring_rest_inset(L)
     return np.r_[on[:2], P[2, 3] + w.objects[hook].state["peg_half"] - w.objects[mug].state["hole_half"][1] - 0.003]
 
 

@@ -35,10 +35,11 @@ FIELDS = ("along", "across", "up")
 
 def _true_threaded(world, mug: str, hook: str, r: dict[str, Any]) -> bool:
     """`threaded()`'s rule on the true ring (`ring_on_peg` → r): through, past the stopper, short of the post."""
+    from runtime.props_state import ring_rest_inset
     from skills.hang_geometry import STOPPER_CLEAR_M, THREAD_TURN_DEG
 
     L = float(world.objects[hook].state["peg_length"])
-    s_tip = r["along"] - min(0.04, 0.4 * L)  # from the tip along the peg, < 0 in from it (ring_rest)
+    s_tip = r["along"] - ring_rest_inset(L)  # from the tip along the peg, < 0 in from it
     r_wall = float(world.objects[mug].spec.size["radius"])
     return bool(r["through"] and -L + r_wall < s_tip < -STOPPER_CLEAR_M and r["turn_deg"] <= THREAD_TURN_DEG)
 

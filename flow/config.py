@@ -61,11 +61,15 @@ class ModelConfig:
     # start computes the same C). Off in checkpoints before stage 16.
     cross_role: bool = False
     cross_dim: int = 64
-    # Origin of the network's local frame (`flow.dataset.local_frame`; axes stay world-aligned):
+    # Origin of the network's local frame (`flow.dataset.local_frame`; its axes: `axes` below):
     # "queries" — the centroid of all queries (checkpoints before stage 22); "target" — the centroid of
     # the target-role queries, so a tool query's input position is its offset from the target and the
     # approach toward the target is a function of the input (falls back to all queries without a target).
     frame: str = "queries"
+    # Axes of that frame (`flow.dataset.local_axes`): "world" (every checkpoint before stage 37) or
+    # "target" — turned about the vertical so x lies along the target queries' principal horizontal axis
+    # (a hook's peg), for a specialist whose tool must be turned against the target's direction
+    axes: str = "world"
     # transformer denoiser
     d_model: int = 64
     n_heads: int = 2
@@ -100,6 +104,7 @@ class ModelConfig:
         )
         _check(self.fusion in ("late", "early"), f"`fusion` must be 'late' or 'early', got {self.fusion!r}")
         _check(self.frame in ("queries", "target"), f"`frame` must be 'queries' or 'target', got {self.frame!r}")
+        _check(self.axes in ("world", "target"), f"`axes` must be 'world' or 'target', got {self.axes!r}")
 
     @property
     def m(self) -> int:
@@ -230,6 +235,14 @@ class TrainConfig:
     # target removed: `flow.dataset.without_target`), so the model also learns the target-free motion
     drop_target_p: float = 0.0
     drop_target_ops: str = ""  # the ops whose clips it applies to ("cut,hang_on"); "" = every op
+    # tool-turn augmentation (`flow.augment.turn_tool`): clips of these ops ("hang_on") have, with
+    # probability turn_p, the held tool (its rows and the scene points on it) turned about the vertical
+    # by up to ±turn_deg at the first frame, and its motion turning back to the demonstration by the
+    # last: the turn an off-turned tool needs can only be read from how it sits against the target
+    turn_ops: str = ""
+    turn_deg: float = 30.0
+    turn_p: float = 0.5
+    turn_near: float = 0.0  # only clips whose tool ends within this many m (horizontally) of the target; 0 = all
 
     def __post_init__(self) -> None:
         for name in ("steps", "batch_size", "n_scene", "n_query", "log_every"):
@@ -251,6 +264,9 @@ class TrainConfig:
         _pos("shift_m", self.shift_m)
         _pos("shift_near", self.shift_near)
         _check(0.0 <= self.shift_p <= 1.0, f"`shift_p` must be in [0, 1], got {self.shift_p}")
+        _check(0.0 < self.turn_deg <= 90.0, f"`turn_deg` must be in (0, 90], got {self.turn_deg}")
+        _check(0.0 <= self.turn_p <= 1.0, f"`turn_p` must be in [0, 1], got {self.turn_p}")
+        _nonneg("turn_near", self.turn_near)
         _check(0.0 <= self.drop_target_p < 1.0, f"`drop_target_p` must be in [0, 1), got {self.drop_target_p}")
         for name in ("drop_clips", "boost_clips"):
             try:

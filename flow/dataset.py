@@ -27,6 +27,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from flow.augment import turn_tool
 from flow.base import HORIZON
 
 STR_KEYS = ("text", "op", "episode", "object_instance")  # read back into every sample
@@ -338,6 +339,23 @@ def local_frame(queries: np.ndarray, roles: np.ndarray | None = None, frame: str
     return queries.mean(0)
 
 
+def local_axes(queries: np.ndarray, roles: np.ndarray | None = None, axes: str = "world") -> np.ndarray:
+    """Axes of the network's frame, R_local_world (3, 3): p_local = R (p − origin).
+
+    axes "world": the identity. "target": turned about the vertical so local x lies along the target
+    queries' principal horizontal axis (a hook's peg, a blade's edge), signed to point away from the tool
+    queries' centroid; the identity without both roles. The turn a tool needs against such a target is
+    then a function of the tool's shape alone (the mug's handle against +x), the same in every layout."""
+    if axes == "world" or roles is None or not (roles == 1).any() or not (roles == 0).any():
+        return np.eye(3, dtype=np.float32)
+    tgt = queries[roles == 1, :2].astype(np.float64)
+    c = tgt.mean(0)
+    a = np.linalg.eigh((tgt - c).T @ (tgt - c))[1][:, -1]  # the largest horizontal spread
+    if a @ (c - queries[roles == 0, :2].mean(0)) < 0:
+        a = -a
+    return np.array([[a[0], a[1], 0.0], [-a[1], a[0], 0.0], [0.0, 0.0, 1.0]], np.float32)
+
+
 def shift_target(scene: np.ndarray, tool0: np.ndarray, flow: np.ndarray, roles: np.ndarray,
                  delta: np.ndarray, radius: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
     """A clip with its target moved by delta (3,) and the tool's motion bent to follow it.
@@ -385,13 +403,19 @@ class TrainView(Dataset):
     `frame` is the model's `frame` (`local_frame`). With `drop_target_p`, that share of the clips with
     both roles (of the `drop_target_ops`, or of every op) is shown without the target (tool rows only,
     `without_target` scene): the target-free branch of target guidance (`diffusion.guidance`).
+    With `turn_ops`, a clip of those ops has, with probability `turn_p`, its tool turned by up to
+    ±`turn_deg` at the first frame and turning back by the last (`turn_tool`); with `turn_near` > 0
+    only the clips whose tool ends within that distance (horizontally) of the target's centroid.
     """
 
     def __init__(self, samples: Sequence[Sample] | Dataset, n_scene: int, n_query: int, disp_scale: float,
                  seed: int = 0, shift_ops: Sequence[str] = (), shift_m: float = 0.03, shift_p: float = 0.5,
                  shift_near: float = 0.08, frame: str = "queries", drop_target_p: float = 0.0,
-                 drop_target_ops: Sequence[str] = ()) -> None:
+                 drop_target_ops: Sequence[str] = (), turn_ops: Sequence[str] = (), turn_deg: float = 30.0,
+                 turn_p: float = 0.5, turn_near: float = 0.0, axes: str = "world") -> None:
         self.samples = samples
+        self.axes = axes
+        self.turn_ops, self.turn_deg, self.turn_p, self.turn_near = tuple(turn_ops), turn_deg, turn_p, turn_near
         self.frame, self.drop_target_p, self.drop_target_ops = frame, drop_target_p, tuple(drop_target_ops)
         self.n_scene, self.n_query, self.disp_scale = n_scene, n_query, disp_scale
         self.rng = np.random.default_rng(seed)
@@ -408,6 +432,14 @@ class TrainView(Dataset):
         delta = np.array([r * np.cos(a), r * np.sin(a), 0.0], np.float32)
         return shift_target(scene, np.asarray(s["tool"], np.float32), flow, roles, delta)
 
+    def _turn_this(self, s: Sample, flow: np.ndarray, roles: np.ndarray) -> bool:
+        if s.get("op") not in self.turn_ops or not (roles == 1).any() or not (roles == 0).any():
+            return False
+        near = flow[roles == 0, -1].mean(0) - flow[roles == 1, 0].mean(0)
+        if self.turn_near > 0 and np.linalg.norm(near[:2]) > self.turn_near:
+            return False
+        return bool(self.rng.random() < self.turn_p)
+
     def __len__(self) -> int:
         return len(self.samples)
 
@@ -419,6 +451,7 @@ class TrainView(Dataset):
         flow = np.asarray(s["flow"], np.float32)  # (Nq, T, 3)
         nt = len(s["tool"])
         roles = (np.arange(len(flow)) >= nt).astype(np.int64)
+        R = local_axes(flow[:, 0], roles, self.axes)  # from the whole query set, as the predictor's
         drop = self.drop_target_p > 0 and (not self.drop_target_ops or s.get("op") in self.drop_target_ops)
         if drop and 0 < nt < len(flow) and self.rng.random() < self.drop_target_p:
             scene = without_target(np.asarray(s["scene"], np.float32), flow[:nt, 0], flow[nt:, 0])  # no target
@@ -430,11 +463,14 @@ class TrainView(Dataset):
             flow, roles = flow[qi], roles[qi]
             scene = np.asarray(s["scene"], np.float32)[self._pick(len(s["scene"]), self.n_scene)].copy()
             scene, flow = self._maybe_shift(s, scene, flow, roles)
+            if self._turn_this(s, flow, roles):
+
+                scene, flow = turn_tool(scene, flow, roles, float(self.rng.uniform(-self.turn_deg, self.turn_deg)))
         centre = local_frame(flow[:, 0], roles, self.frame)
-        scene[:, :3] -= centre
-        return {"scene": torch.from_numpy(scene), "queries": torch.from_numpy(flow[:, 0] - centre),
-                "roles": torch.from_numpy(roles), "x0": torch.from_numpy(np.diff(flow, axis=1) / self.disp_scale),
-                "text": s["text"]}
+        scene[:, :3] = (scene[:, :3] - centre) @ R.T
+        return {"scene": torch.from_numpy(scene), "queries": torch.from_numpy((flow[:, 0] - centre) @ R.T),
+                "roles": torch.from_numpy(roles),
+                "x0": torch.from_numpy(np.diff(flow, axis=1) @ R.T / self.disp_scale), "text": s["text"]}
 
 
 def collate(items: Iterable[dict[str, Any]]) -> dict[str, Any]:

@@ -215,7 +215,9 @@ def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progr
     view = TrainView(samples, tc.n_scene, tc.n_query, cfg.diffusion.disp_scale, seed=tc.seed + 7919 * rank + step,
                      shift_ops=[o for o in tc.shift_ops.split(",") if o], shift_m=tc.shift_m, shift_p=tc.shift_p,
                      shift_near=tc.shift_near, frame=cfg.model.frame, drop_target_p=tc.drop_target_p,
-                     drop_target_ops=split_ops(tc.drop_target_ops))
+                     drop_target_ops=split_ops(tc.drop_target_ops), turn_ops=split_ops(tc.turn_ops),
+                     turn_deg=tc.turn_deg, turn_p=tc.turn_p, turn_near=tc.turn_near,
+                     axes=cfg.model.axes)
     if world > 1:
         sampler: Any = DistributedSampler(view, num_replicas=world, rank=rank, shuffle=True, seed=tc.seed, drop_last=True)
     elif tc.op_balance > 0 or tc.turn_balance > 0 or tc.boost_clips:  # rare ops / turning / boosted clips more often

@@ -108,3 +108,14 @@ def ring_on_peg(w, mug: str, hook: str) -> dict[str, float | bool]:
     through = bool(0.0 <= s <= L and abs(r[0]) < hr - peg_half and abs(r[2]) < hh - peg_half and turn < 45.0)
     return {"along": float(d @ e), "across": float(d @ np.cross([0.0, 0.0, 1.0], e)), "up": float(d[2]),
             "turn_deg": turn, "through": through}
+
+
+def handle_turn_to_peg(w, mug: str, hook: str) -> float:
+    """The turn about the vertical (rad, + counter-clockwise, within ±90°) that puts the mug's handle
+    across the hook's peg (the ring's hole axis along it): what the scripted demonstrator turns the held
+    mug by before it threads the peg. Privileged (simulator poses)."""
+    e = peg_axis(w, hook)[1]
+    hdir = part_frame(w, mug, "handle")[:3, 0]
+    across = np.cross([0.0, 0.0, 1.0], e)
+    a = np.arctan2(across[1], across[0]) - np.arctan2(hdir[1], hdir[0])
+    return float((a + np.pi / 2) % np.pi - np.pi / 2)  # either way across: the smaller turn

@@ -109,11 +109,12 @@ def scenarios_by_op(directory: str | os.PathLike = SCENARIO_DIR) -> dict[str, li
     return out
 
 
-def demonstrator() -> tuple[str, str]:
-    """(policy, embodiment) used for demonstrations."""
+def demonstrator(embodiment: str = "hand") -> tuple[str, str]:
+    """(policy, embodiment) used for demonstrations: the scripted policy with `embodiment` ("hand", the
+    floating "human" hand, or "franka": robot demonstrations, the embodiment the runtime executes with)."""
     from runtime.policies import POLICIES
 
-    return ("scripted", "hand") if "scripted" in POLICIES else ("affordance", "franka")
+    return ("scripted", embodiment) if "scripted" in POLICIES else ("affordance", "franka")
 
 
 # ----------------------------------------------------------------------------- one demonstration
@@ -136,8 +137,13 @@ class RecordOptions:
     # fraction of demonstrations whose script first pushes the tool off course and records the
     # correction (scripts with a perturbed approach: cut, hang_on); the push itself is stored as a skip window
     perturb: float = 0.0
+    embodiment: str = "hand"  # the demonstrator's: "hand" (the "human") or "franka" (robot demonstrations)
 
     def __post_init__(self) -> None:
+        from runtime.scripted.core import EMBODIMENTS
+
+        if self.embodiment not in EMBODIMENTS:
+            raise ValueError(f"`embodiment` must be one of {', '.join(EMBODIMENTS)}, got {self.embodiment!r}")
         if TICK_HZ % self.fps != 0 or self.fps < 10:
             raise ValueError(f"`fps` must be ≥ 10 and divide {TICK_HZ} (10 or 20), got {self.fps}")
         for c in self.cameras:
@@ -207,7 +213,7 @@ def record_one(op: str, scenario: str, index: int, seed: int, opts: RecordOption
             break
         except ScenarioError:
             run_seed = int(rng.integers(0, 2**31 - 1))
-    policy, embodiment = demonstrator()
+    policy, embodiment = demonstrator(opts.embodiment)
     name = f"{op}_{seed:04d}_{index:05d}"
     writers: dict[str, EpisodeWriter] = {}
     state: dict[str, Any] = {}
@@ -319,7 +325,7 @@ def record(ops: Sequence[str], episodes: int, seed: int, opts: RecordOptions, jo
         raise ValueError(f"no scenario under {scenario_dir} ends with op {', '.join(missing)}; "
                          f"available: {', '.join(sorted(avail)) or 'none'}")
     os.makedirs(opts.out, exist_ok=True)
-    summary: dict[str, Any] = {"demos": [], "ops": list(ops), "seed": seed, "demonstrator": demonstrator()}
+    summary: dict[str, Any] = {"demos": [], "ops": list(ops), "seed": seed, "demonstrator": demonstrator(opts.embodiment)}
     wall0 = time.perf_counter()
     pending = {op: episodes for op in ops}
     attempt = {op: 0 for op in ops}

@@ -171,3 +171,6 @@ def test_build_drops_clips_over_a_perturbation_window(episodes, tmp_path):
     assert sum(v for k, v in st["dropped"].items() if "perturbation" in k) >= 1
     with pytest.raises(ValueError, match="perturb"):
         RecordOptions(out="x", perturb=1.5)
+    with pytest.raises(ValueError, match="embodiment"):
+        RecordOptions(out="x", embodiment="humanoid")
+    assert RecordOptions(out="x", embodiment="franka").embodiment == "franka"  # robot demonstrations

@@ -325,6 +325,41 @@ def test_target_frame_centres_the_network_inputs_on_the_target_queries():
     assert np.allclose(qin[0, 0].numpy(), qry.tool[0] - qry.target.mean(0), atol=1e-6)
 
 
+def test_target_axes_make_the_prediction_turn_with_the_layout():
+    """model.axes = "target": the network's x runs along the target queries' principal horizontal axis
+    (pointing away from the tool), so a whole layout turned about the vertical gives the same network
+    inputs and a prediction turned with it; training views use the same axes."""
+    from flow.base import FlowQuery
+    from flow.dataset import local_axes
+
+    q = np.array([[0.0, -0.2, 0], [0.0, -0.18, 0], [0.3, -0.1, 0.1], [0.3, 0.1, 0.1]], np.float32)
+    roles = np.array([0, 0, 1, 1])
+    R = local_axes(q, roles, "target")
+    assert np.allclose(R @ [0, 1.0, 0], [1.0, 0, 0], atol=1e-6)  # the target's spread, +y here, away from the tool
+    assert np.allclose(local_axes(q, roles, "world"), np.eye(3)) and np.allclose(local_axes(q, np.zeros(4), "target"), np.eye(3))
+    with pytest.raises(ValueError, match="`axes` must be 'world' or 'target'"):
+        ModelConfig(axes="tool")
+
+    cfg = tiny().replace(model={"axes": "target"})
+    torch.manual_seed(0)
+    pred = DiffusionFlow(net=FlowNet(cfg.model).eval(), cfg=cfg)
+    qry = _query()
+    a = np.radians(40.0)
+    Rz = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]], np.float32)
+    turned = FlowQuery(scene=np.concatenate([qry.scene[:, :3] @ Rz.T, qry.scene[:, 3:]], 1), tool=qry.tool @ Rz.T,
+                       target=qry.target @ Rz.T, text=qry.text, op=qry.op)
+    f, g = pred.predict(qry, seed=1), pred.predict(turned, seed=1)
+    assert np.abs(f).max() > 0 and np.allclose(g, f @ Rz.T, atol=1e-4)
+    pw = DiffusionFlow(net=pred.net, cfg=tiny())  # world axes: not equivariant
+    assert not np.allclose(pw.predict(turned, seed=1), pw.predict(qry, seed=1) @ Rz.T, atol=1e-4)
+    flow = np.repeat(q[:, None], 4, 1).copy()
+    flow[:2, 1:] += np.array([0.0, 0.01, 0.0])  # the tool moves +y, along the target: local +x
+    item = TrainView([{"scene": np.zeros((8, 6), np.float32), "tool": q[:2], "target": q[2:], "flow": flow,
+                       "text": "t"}], 8, 4, 0.05, axes="target")[0]
+    x0 = item["x0"][item["roles"] == 0][:, 0]
+    assert torch.allclose(x0, torch.tensor([0.2, 0.0, 0.0]).expand_as(x0), atol=1e-5)
+
+
 def test_target_dropout_and_guidance():
     """train.drop_target_p shows a clip as tool rows only, without the scene points by the target;
     guidance w = 1 is the plain model, w ≠ 1 changes the tool rows only (ε_u + w (ε_c − ε_u))."""

@@ -129,6 +129,31 @@ def test_turn_error_is_the_angle_between_predicted_and_demonstrated_turns():
     assert abs(rotation_deg(tool_rotation(_turned(0.0)) @ R_demo.T) - 30.0) < 1e-6
 
 
+def test_turn_tool_starts_the_tool_off_turned_and_ends_as_demonstrated():
+    """The tool-turn augmentation: frame 0's tool rows (and the scene points on them) turned by deg
+    about the vertical, the last frame as demonstrated, the target untouched."""
+    from flow.config import TrainConfig
+    from flow.augment import turn_tool
+    from flow.dataset import tool_rotation
+
+    rng = np.random.default_rng(0)
+    q0 = rng.normal(size=(12, 3)) * 0.02
+    a = np.radians(np.arange(4) * 5.0)  # a demonstration turning 15° about the vertical, moving on
+    flow = np.stack([q0 @ np.array([[np.cos(x), -np.sin(x), 0], [np.sin(x), np.cos(x), 0], [0, 0, 1]]).T
+                     + [0.01 * t, 0, 0.02 * t] for t, x in enumerate(a)], 1).astype(np.float32)
+    flow[9:] += [0.3, 0, 0]  # 3 target rows, far away
+    roles = np.r_[np.zeros(9, int), np.ones(3, int)]
+    scene = np.concatenate([np.r_[flow[:9, 0], flow[9:, 0], [[0, 0.5, 0]]], np.ones((13, 3))], 1).astype(np.float32)
+    sc, f = turn_tool(scene, flow, roles, 30.0)
+    R = tool_rotation(f[:9])
+    assert abs(np.degrees(np.arctan2(R[1, 0], R[0, 0])) - (15.0 - 30.0)) < 1e-3
+    assert np.allclose(f[:, -1], flow[:, -1], atol=1e-6) and np.allclose(f[9:], flow[9:])
+    assert np.allclose(sc[:9, :3], f[:9, 0], atol=1e-6)  # the scene's tool points turned with the rows
+    assert np.allclose(sc[9:, :3], scene[9:, :3])  # target and far points stay
+    with pytest.raises(ValueError, match="turn_deg"):
+        TrainConfig(turn_deg=0.0)
+
+
 def test_tool_turn_and_turn_balance_weights(tmp_path):
     from flow.config import TrainConfig
     from flow.dataset import FlowDataset, tool_turn_deg

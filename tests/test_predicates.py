@@ -143,6 +143,28 @@ def test_ring_on_peg_measures_the_ring_against_its_rest():
         w.close()
 
 
+def test_handle_turn_to_peg_is_the_demonstrators_turn():
+    """`handle_turn_to_peg` (the scripted hang_on's turn, turn_probe's reference): ~0 hung on the peg,
+    and a mug turned by +25° about the vertical needs 25° less."""
+    from runtime.props_state import handle_turn_to_peg
+
+    w = make_world([{"id": "mug", "type": "mug", "position": [0.45, -0.15, 0.0]},
+                    {"id": "hook", "type": "hook", "position": [0.68, 0.12, 0.0]}])
+    try:
+        m = w.objects["mug"]
+        a = np.degrees(handle_turn_to_peg(w, "mug", "hook"))
+        pos, quat = p.getBasePositionAndOrientation(m.body, physicsClientId=w.cid)
+        yaw = p.getEulerFromQuaternion(quat)[2]
+        p.resetBasePositionAndOrientation(m.body, pos, p.getQuaternionFromEuler([0, 0, yaw + np.radians(25)]),
+                                          physicsClientId=w.cid)
+        b = np.degrees(handle_turn_to_peg(w, "mug", "hook"))
+        assert abs(((b - (a - 25.0)) + 90) % 180 - 90) < 1.0, (a, b)
+        _hang_on_peg(w)
+        assert abs(np.degrees(handle_turn_to_peg(w, "mug", "hook"))) < 10.0
+    finally:
+        w.close()
+
+
 def test_existing_predicates_still_report_values():
     w = make_world([{"id": "block", "type": "block", "position": [0.5, 0.0, 0.0]}])
     try:

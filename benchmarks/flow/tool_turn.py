@@ -6,7 +6,11 @@ clip's tool rows in the ground truth and in each checkpoint's prediction (`Diffu
 the mean of its M samples, what the robot executes), in degrees. Same clips, seeds and M for every
 checkpoint. Magnitudes alike can still turn the wrong way, so also per clip the *error*: the angle of
 R_pred · R_demo^T (0: the demonstrated turn exactly), its median, and of the clips that turn > 10° how
-many predictions come within half the demonstrated turn. For pour also: of the clips tipping the cup on toward the target, how many predictions tip
+many predictions come within half the demonstrated turn. Turns about any axis mix a hung mug's swing
+about the peg (most of hang_on's turning clips) with the carry's turn about the vertical, which is what
+threads the ring, so the turn about the vertical (yaw) is also scored on its own: of the clips that
+yaw > 10°, how many predictions yaw the same way and how many within half the demonstrated yaw.
+For pour also: of the clips tipping the cup on toward the target, how many predictions tip
 it on too (not back upright: `flow.data.phases.pour_turns_back`).
 
   python benchmarks/flow/tool_turn.py --data data/grow/all --split train --per-op 40 \
@@ -23,6 +27,11 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+
+
+def yaw_deg(R: np.ndarray) -> float:
+    """The turn about the vertical (degrees, + counter-clockwise) of a rotation R (3, 3)."""
+    return float(np.degrees(np.arctan2(R[1, 0], R[0, 0])))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -53,12 +62,14 @@ def main(argv: list[str] | None = None) -> int:
     tips_on: dict[str, list[bool]] = {n: [] for n in preds}
     errs: dict[str, dict[str, list[float]]] = {o: {n: [] for n in preds} for o in want}  # per clip, degrees
     within: dict[str, dict[str, list[bool]]] = {o: {n: [] for n in preds} for o in want}  # turning clips
+    yaws: dict[str, dict[str, list[tuple[bool, bool]]]] = {o: {n: [] for n in preds} for o in want}  # (right way, within half)
     for o in want:
         for i in tqdm(picks[o], desc=o, leave=False):
             s = float32_sample(ds[i])
             nt = len(s["tool"])
             R_demo = tool_rotation(s["flow"][:nt])
             demo = rotation_deg(R_demo)
+            yaw_demo = yaw_deg(R_demo)
             rows[o]["demonstrated"].append(demo)
             on = o == "pour" and demo > 10.0 and not pour_turns_back(s["flow"][:nt], s["target"])
             for n, p in preds.items():
@@ -69,6 +80,9 @@ def main(argv: list[str] | None = None) -> int:
                 errs[o][n].append(err)
                 if demo > 10.0:
                     within[o][n].append(err < 0.5 * demo)
+                if abs(yaw_demo) > 10.0:
+                    y = yaw_deg(R)
+                    yaws[o][n].append((bool(np.sign(y) == np.sign(yaw_demo)), bool(abs(y - yaw_demo) < 0.5 * abs(yaw_demo))))
                 if on:
                     tips_on[n].append(rows[o][n][-1] > 5.0 and not pour_turns_back(f[:nt], s["target"]))
     table = {o: {k: {"median_deg": round(float(np.median(v)), 1), "p90_deg": round(float(np.percentile(v, 90)), 1)}
@@ -77,7 +91,9 @@ def main(argv: list[str] | None = None) -> int:
         for n in preds:
             if errs[o][n]:
                 table[o][n].update(error_median_deg=round(float(np.median(errs[o][n])), 1),
-                                   turning_clips=len(within[o][n]), within_half=int(sum(within[o][n])))
+                                   turning_clips=len(within[o][n]), within_half=int(sum(within[o][n])),
+                                   yawing_clips=len(yaws[o][n]), yaw_right_way=sum(a for a, _ in yaws[o][n]),
+                                   yaw_within_half=sum(b for _, b in yaws[o][n]))
     cols = ["demonstrated", *preds]
     print("| op | n | " + " | ".join(f"{c} median / p90 (°)" for c in cols) + " |")
     print("|---|---|" + "---|" * len(cols))
@@ -89,6 +105,12 @@ def main(argv: list[str] | None = None) -> int:
     for o, t in table.items():
         if t["n"]:
             print(f"| {o} | " + " | ".join(f"{t[n]['error_median_deg']}, {t[n]['within_half']}/{t[n]['turning_clips']}"
+                                           for n in preds) + " |")
+    print("\n| op | " + " | ".join(f"{n}: of the clips yawing > 10°, the right way / within half" for n in preds) + " |")
+    print("|---|" + "---|" * len(preds))
+    for o, t in table.items():
+        if t["n"]:
+            print(f"| {o} | " + " | ".join(f"{t[n]['yaw_right_way']} / {t[n]['yaw_within_half']} of {t[n]['yawing_clips']}"
                                            for n in preds) + " |")
     pour_on = {n: {"clips": len(v), "tipped_on": int(sum(v))} for n, v in tips_on.items()}
     if any(v["clips"] for v in pour_on.values()):

@@ -39,6 +39,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--perturb", type=float, default=0.0,
                    help="fraction of demonstrations pushed off course first, the correction recorded (cut, hang_on); "
                         "data build keeps no clip of the push")
+    r.add_argument("--embodiment", choices=("hand", "franka"), default="hand",
+                   help="the scripted demonstrator's body: the floating \"human\" hand (default) or the Franka "
+                        "(robot demonstrations: the runtime's own embodiment and grasps)")
     r.add_argument("--keep-failed", action="store_true")
     r.add_argument("--jobs", type=int, default=1)
     r.add_argument("--scenarios", default=None, help="scenario folder (default: the repo's scenarios/)")
@@ -116,8 +119,8 @@ def _record(args: argparse.Namespace) -> int:
     opts = RecordOptions(out=args.out, cameras=cams, fps=args.fps, width=args.width, height=args.height,
                          fov_deg=args.fov, n_instances=args.instances, rgb_ext=".png" if args.png else ".jpg",
                          keep_failed=args.keep_failed, with_gt=not args.no_gt, depth_noise_mm=args.depth_noise_mm,
-                         max_time_s=args.max_time, perturb=args.perturb)
-    pol = demonstrator()
+                         max_time_s=args.max_time, perturb=args.perturb, embodiment=args.embodiment)
+    pol = demonstrator(args.embodiment)
     if not args.quiet:
         print(f"demonstrator: policy={pol[0]} embodiment={pol[1]}", file=sys.stderr)
     s = record(ops, args.episodes, args.seed, opts, jobs=args.jobs,

@@ -2,7 +2,8 @@
 
 predict(query, seed) → (Nq, T, 3) absolute world positions, tool rows first.
 The scene and queries are moved into the model's local frame (`flow.dataset.local_frame`: the
-queries' or the target queries' centroid by `model.frame`; axes stay world-aligned), scenes denser than the training
+queries' or the target queries' centroid by `model.frame`; axes world-aligned, or along the target by
+`model.axes`: `flow.dataset.local_axes`, the displacements turned back), scenes denser than the training
 `n_scene` are subsampled to it (seeded) so the point density matches training, M = `n_samples` displacement sequences are
 drawn with DDIM (η = 0, `sample_steps` steps, batched as (M·Nq, m+1) token
 sequences), and the returned flow is the per-query **mean** of the M samples
@@ -19,7 +20,7 @@ import torch
 
 from flow.base import FlowPredictor, FlowQuery, register_flow
 from flow.config import FlowConfig, split_ops
-from flow.dataset import local_frame, without_target
+from flow.dataset import local_axes, local_frame, without_target
 from flow.diffusion import Diffusion
 from flow.model.checkpoint import load_checkpoint
 from flow.model.network import FlowNet
@@ -63,6 +64,7 @@ class DiffusionFlow(FlowPredictor):
         the points by the target (the guidance's target-free branch, as `train.drop_target_p` trains it)."""
         q = query.queries.astype(np.float32)  # (Nq, 3)
         roles = np.r_[np.zeros(len(query.tool)), np.ones(len(query.target))].astype(np.int64)
+        R = local_axes(q, roles, self.cfg.model.axes)  # R_local_world, from the whole query set
         scene = np.asarray(query.scene, np.float32)
         if len(scene) > self.max_scene:  # seeded subsample of very dense scenes
             scene = scene[np.sort(np.random.default_rng(seed).choice(len(scene), self.max_scene, replace=False))]
@@ -71,9 +73,9 @@ class DiffusionFlow(FlowPredictor):
             scene, q, roles = without_target(scene, q[:nt], q[nt:]), q[:nt], roles[:nt]
         centre = local_frame(q, roles, self.cfg.model.frame)
         scene = scene.copy()
-        scene[:, :3] -= centre
+        scene[:, :3] = (scene[:, :3] - centre) @ R.T
         dev = self.device
-        return (torch.from_numpy(scene)[None].to(dev), torch.from_numpy(q - centre)[None].to(dev),
+        return (torch.from_numpy(scene)[None].to(dev), torch.from_numpy((q - centre) @ R.T)[None].to(dev),
                 torch.from_numpy(roles)[None].to(dev), self.text.encode([query.text]).to(dev))
 
     @torch.inference_mode()
@@ -99,7 +101,9 @@ class DiffusionFlow(FlowPredictor):
             return torch.cat([e_u + w * (e[:, :nt] - e_u), e[:, nt:]], dim=1)
 
         x0 = self.diffusion.ddim_sample(eps_fn, (m_samples, nq, m, 3), gen, self.sample_steps, device=self.device)
-        disp = x0 * self.cfg.diffusion.disp_scale  # (M, Nq, m, 3) metres
+        R = torch.from_numpy(local_axes(query.queries.astype(np.float32), np.r_[np.zeros(nt), np.ones(nq - nt)],
+                                        self.cfg.model.axes)).to(self.device)
+        disp = x0 * self.cfg.diffusion.disp_scale @ R  # (M, Nq, m, 3) metres, local → world axes
         q0 = torch.from_numpy(query.queries.astype(np.float32)).to(self.device)
         flow = torch.cat([q0.expand(m_samples, nq, 3).unsqueeze(2), q0[None, :, None] + disp.cumsum(2)], dim=2)
         return flow.cpu().numpy()  # (M, Nq, T, 3)

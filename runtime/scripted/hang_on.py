@@ -18,7 +18,7 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from runtime.props_state import peg_axis, ring_rest
+from runtime.props_state import handle_turn_to_peg, peg_axis, ring_rest
 from runtime.scripted.core import (Gripper, Move, ScriptContext, ScriptFailure, Wait, aabb, offset, part,
                                    require_held, rotate_about, translated)
 from runtime.spec import Step
@@ -29,10 +29,6 @@ def _rz(a: float) -> np.ndarray:
     R = np.eye(4)
     R[:2, :2] = [[c, -s], [s, c]]
     return R
-
-
-def _wrap(a: float) -> float:
-    return (a + np.pi) % (2 * np.pi) - np.pi
 
 
 def script(sc: ScriptContext, step: Step, i: int):
@@ -50,17 +46,14 @@ def script(sc: ScriptContext, step: Step, i: int):
     yield Move(translated(sc.robot.commanded_tcp(), (0, 0, lift)), speed=0.5)
     # Turn so the handle points across the peg (hole axis along the peg).
     Hh = part(sc, mug, "handle")
-    hdir = Hh[:3, 0]
-    want = [np.cross([0, 0, 1.0], e), -np.cross([0, 0, 1.0], e)]
-    angs = [_wrap(np.arctan2(w[1], w[0]) - np.arctan2(hdir[1], hdir[0])) for w in want]
-    k = int(np.argmin(np.abs(angs)))
+    turn = handle_turn_to_peg(sc.world, mug, hook)
     T_now = sc.robot.commanded_tcp()
     hole = (Hh @ np.array([*mb.state["hole_local"], 1.0]))[:3]
     T_ee_hole = np.linalg.inv(sc.robot.tcp()) @ np.r_[hole, 1.0]
 
     def tcp_for(hole_goal: np.ndarray, yaw_err: float = 0.0) -> np.ndarray:
         T = T_now.copy()
-        T[:3, :3] = _rz(angs[k] + yaw_err)[:3, :3] @ T_now[:3, :3]
+        T[:3, :3] = _rz(turn + yaw_err)[:3, :3] @ T_now[:3, :3]
         T[:3, 3] = hole_goal - T[:3, :3] @ T_ee_hole[:3]
         return T
 
@@ -69,7 +62,7 @@ def script(sc: ScriptContext, step: Step, i: int):
     beyond = tip + e * 0.04
     pert = getattr(sc.world, "demo_perturb", None)
     if pert is not None:
-        yield from _push_off_course(sc, pert, tcp_for, tip, beyond, e, z_in, angs[k])
+        yield from _push_off_course(sc, pert, tcp_for, tip, beyond, e, z_in, turn)
     yield Move(tcp_for(np.array([beyond[0], beyond[1], z_in + 0.05])), speed=0.6)
     yield Move(tcp_for(np.array([beyond[0], beyond[1], z_in])), speed=0.4)
     on = ring_rest(sc.world, mug, hook, axis)  # the hole's top bar presses on the peg

@@ -1,0 +1,36 @@
+"""Training-view augmentations that change what a clip shows (flow.dataset.TrainView applies them)."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def _rz(deg: float) -> np.ndarray:
+    a = np.radians(deg)
+    return np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]], np.float32)
+
+
+def turn_tool(scene: np.ndarray, flow: np.ndarray, roles: np.ndarray, deg: float,
+              radius: float = 0.03) -> tuple[np.ndarray, np.ndarray]:
+    """A clip whose held tool starts turned by `deg` about the vertical and turns back to the demonstration.
+
+    scene (Ns, 6), flow (Nq, T, 3), roles (Nq,) (0 tool): frame t's tool rows are turned by
+    deg · (1 − t / (T − 1)) about the vertical through their centroid at t (frame 0 by deg, the last
+    frame as demonstrated); the scene points within `radius` of a first-frame tool row and not of a
+    target row (the tool, the hand holding it) are turned by deg about the same axis at frame 0. What a
+    demonstrator does from a tool held off-turned: turns it back while carrying on. → (scene, flow), copies.
+    """
+    scene, flow = scene.copy(), flow.copy()
+    tool = roles == 0
+    if not tool.any():
+        return scene, flow
+    tool0, tgt0 = flow[tool, 0].copy(), flow[~tool, 0]
+    c0 = tool0.mean(0)
+    d_o = np.linalg.norm(scene[:, None, :3] - tool0[None], axis=2).min(1)
+    d_t = np.linalg.norm(scene[:, None, :3] - tgt0[None], axis=2).min(1) if len(tgt0) else np.full(len(scene), np.inf)
+    on = (d_o < radius) & (d_t >= radius)
+    scene[on, :3] = (scene[on, :3] - c0) @ _rz(deg).T + c0
+    T = flow.shape[1]
+    for t in range(T):
+        c = flow[tool, t].mean(0)
+        flow[tool, t] = (flow[tool, t] - c) @ _rz(deg * (1.0 - t / max(T - 1, 1))).T + c
+    return scene, flow

@@ -34,6 +34,15 @@ def yaw_deg(R: np.ndarray) -> float:
     return float(np.degrees(np.arctan2(R[1, 0], R[0, 0])))
 
 
+def _table(table: dict, preds: dict, what: str, cell) -> None:
+    """One markdown table: a row per op, a column per checkpoint, `cell(per-checkpoint stats)`."""
+    print("\n| op | " + " | ".join(f"{n}: {what}" for n in preds) + " |")
+    print("|---|" + "---|" * len(preds))
+    for o, t in table.items():
+        if t["n"]:
+            print(f"| {o} | " + " | ".join(cell(t[n]) for n in preds) + " |")
+
+
 def main(argv: list[str] | None = None) -> int:
     from tqdm import tqdm
 
@@ -100,18 +109,10 @@ def main(argv: list[str] | None = None) -> int:
     for o, t in table.items():
         if t["n"]:
             print(f"| {o} | {t['n']} | " + " | ".join(f"{t[c]['median_deg']} / {t[c]['p90_deg']}" for c in cols) + " |")
-    print("\n| op | " + " | ".join(f"{n}: error median (°), within half of a > 10° turn" for n in preds) + " |")
-    print("|---|" + "---|" * len(preds))
-    for o, t in table.items():
-        if t["n"]:
-            print(f"| {o} | " + " | ".join(f"{t[n]['error_median_deg']}, {t[n]['within_half']}/{t[n]['turning_clips']}"
-                                           for n in preds) + " |")
-    print("\n| op | " + " | ".join(f"{n}: of the clips yawing > 10°, the right way / within half" for n in preds) + " |")
-    print("|---|" + "---|" * len(preds))
-    for o, t in table.items():
-        if t["n"]:
-            print(f"| {o} | " + " | ".join(f"{t[n]['yaw_right_way']} / {t[n]['yaw_within_half']} of {t[n]['yawing_clips']}"
-                                           for n in preds) + " |")
+    _table(table, preds, "error median (°), within half of a > 10° turn",
+           lambda t: f"{t['error_median_deg']}, {t['within_half']}/{t['turning_clips']}")
+    _table(table, preds, "of the clips yawing > 10°, the right way / within half",
+           lambda t: f"{t['yaw_right_way']} / {t['yaw_within_half']} of {t['yawing_clips']}")
     pour_on = {n: {"clips": len(v), "tipped_on": int(sum(v))} for n, v in tips_on.items()}
     if any(v["clips"] for v in pour_on.values()):
         print("pour clips tipping the cup on toward the target: predictions that tip it on too — " +

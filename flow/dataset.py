@@ -464,7 +464,6 @@ class TrainView(Dataset):
             scene = np.asarray(s["scene"], np.float32)[self._pick(len(s["scene"]), self.n_scene)].copy()
             scene, flow = self._maybe_shift(s, scene, flow, roles)
             if self._turn_this(s, flow, roles):
-
                 scene, flow = turn_tool(scene, flow, roles, float(self.rng.uniform(-self.turn_deg, self.turn_deg)))
         centre = local_frame(flow[:, 0], roles, self.frame)
         scene[:, :3] = (scene[:, :3] - centre) @ R.T

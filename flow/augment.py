@@ -9,6 +9,15 @@ def _rz(deg: float) -> np.ndarray:
     return np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]], np.float32)
 
 
+def target_points_mask(xyz: np.ndarray, tool0: np.ndarray, target0: np.ndarray, radius: float = 0.02) -> np.ndarray:
+    """(Ns,) bool: the scene points (xyz (Ns, 3)) within `radius` of a target query and not of a tool query."""
+    if not len(target0):
+        return np.zeros(len(xyz), bool)
+    d_t = np.linalg.norm(xyz[:, None] - target0[None], axis=2).min(1)
+    d_o = np.linalg.norm(xyz[:, None] - tool0[None], axis=2).min(1) if len(tool0) else np.full(len(xyz), np.inf)
+    return (d_t < radius) & (d_o >= radius)
+
+
 def turn_tool(scene: np.ndarray, flow: np.ndarray, roles: np.ndarray, deg: float,
               radius: float = 0.03) -> tuple[np.ndarray, np.ndarray]:
     """A clip whose held tool starts turned by `deg` about the vertical and turns back to the demonstration.
@@ -25,9 +34,7 @@ def turn_tool(scene: np.ndarray, flow: np.ndarray, roles: np.ndarray, deg: float
         return scene, flow
     tool0, tgt0 = flow[tool, 0].copy(), flow[~tool, 0]
     c0 = tool0.mean(0)
-    d_o = np.linalg.norm(scene[:, None, :3] - tool0[None], axis=2).min(1)
-    d_t = np.linalg.norm(scene[:, None, :3] - tgt0[None], axis=2).min(1) if len(tgt0) else np.full(len(scene), np.inf)
-    on = (d_o < radius) & (d_t >= radius)
+    on = target_points_mask(scene[:, :3], tgt0, tool0, radius)  # roles swapped: by the tool, not by the target
     scene[on, :3] = (scene[on, :3] - c0) @ _rz(deg).T + c0
     T = flow.shape[1]
     for t in range(T):

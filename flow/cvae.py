@@ -143,7 +143,7 @@ def train_cvae(cfg: FlowConfig, samples: Sequence[dict[str, Any]] | Any, steps: 
     opt = torch.optim.AdamW(net.parameters(), lr=tc.lr, weight_decay=tc.weight_decay)
     text_enc = make_text_encoder(cfg.model.text_encoder, cfg.model.text_dim, cfg.model.text_path)
     view = TrainView(samples, tc.n_scene, tc.n_query, cfg.diffusion.disp_scale, seed=seed + 17,
-                     frame=cfg.model.frame)
+                     frame=cfg.model.frame, axes=cfg.model.axes)
     loader = DataLoader(view, batch_size=tc.batch_size, sampler=RandomSampler(view, generator=torch.Generator().manual_seed(seed)),
                         collate_fn=collate, drop_last=len(view) >= tc.batch_size)
     gen = torch.Generator().manual_seed(seed + 1)
@@ -201,6 +201,7 @@ class CVAEFlow(FlowPredictor):
         self.device = torch.device("cpu")
 
     _inputs = DiffusionFlow._inputs  # same local frame, scene cap and text embedding as the diffusion model
+    _axes = DiffusionFlow._axes
 
     @torch.inference_mode()
     def sample(self, query: FlowQuery, seed: int = 0, n_samples: int | None = None) -> np.ndarray:
@@ -210,7 +211,8 @@ class CVAEFlow(FlowPredictor):
         cond = self.net.condition(scene, q, roles, text).expand(m_samples, -1, -1)  # (M, Nq, d)
         gen = torch.Generator().manual_seed(int(seed))
         z = torch.randn((m_samples, cond.shape[1], self.net.z_dim), generator=gen)
-        disp = self.net.decode(cond, z) * self.cfg.diffusion.disp_scale  # (M, Nq, m, 3)
+        R = torch.from_numpy(self._axes(query))  # local → world axes, as DiffusionFlow
+        disp = self.net.decode(cond, z) * self.cfg.diffusion.disp_scale @ R  # (M, Nq, m, 3)
         q0 = torch.from_numpy(query.queries.astype(np.float32))
         flow = torch.cat([q0.expand(m_samples, -1, 3).unsqueeze(2), q0[None, :, None] + disp.cumsum(2)], dim=2)
         return flow.numpy()

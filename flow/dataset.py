@@ -27,7 +27,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from flow.augment import turn_tool
+from flow.augment import target_points_mask, turn_tool
 from flow.base import HORIZON
 
 STR_KEYS = ("text", "op", "episode", "object_instance")  # read back into every sample
@@ -374,15 +374,6 @@ def shift_target(scene: np.ndarray, tool0: np.ndarray, flow: np.ndarray, roles: 
     ramp = np.linspace(0.0, 1.0, flow.shape[1])[:, None] * delta  # (T, 3)
     flow[roles == 0] += ramp
     return scene, flow
-
-
-def target_points_mask(xyz: np.ndarray, tool0: np.ndarray, target0: np.ndarray, radius: float = 0.02) -> np.ndarray:
-    """(Ns,) bool: the scene points (xyz (Ns, 3)) within `radius` of a target query and not of a tool query."""
-    if not len(target0):
-        return np.zeros(len(xyz), bool)
-    d_t = np.linalg.norm(xyz[:, None] - target0[None], axis=2).min(1)
-    d_o = np.linalg.norm(xyz[:, None] - tool0[None], axis=2).min(1) if len(tool0) else np.full(len(xyz), np.inf)
-    return (d_t < radius) & (d_o >= radius)
 
 
 def without_target(scene: np.ndarray, tool0: np.ndarray, target0: np.ndarray, radius: float = 0.02) -> np.ndarray:

@@ -138,6 +138,24 @@ def held_model_points(model: tuple | None, object_id: str, T_world_ee: np.ndarra
     return held_points(T_world_ee, model[1])
 
 
+def sample_queries(tool_pts: np.ndarray, target_pts: np.ndarray, n_queries: int,
+                   rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """The flow's queries: n_queries drawn tool:target = 3:1 from the two point sets (with replacement
+    from sets smaller than that) → tool (Nt, 3), target (Ng, 3)."""
+    nt = n_queries * 3 // 4
+    ng = n_queries - nt
+    tq = tool_pts[rng.choice(len(tool_pts), nt, replace=len(tool_pts) < nt)]
+    gq = target_pts[rng.choice(len(target_pts), ng, replace=len(target_pts) < ng)]
+    return tq, gq
+
+
+def interaction_scene(obs, robot, tq: np.ndarray, gq: np.ndarray, n_points: int, seed: int) -> np.ndarray:
+    """The training scenes' kind of cloud (n_points, 6): the interaction region around the queries, the
+    robot's own pixels replaced by its finger pads."""
+    return obs.scene_cloud(n_points, seed=seed, centre=np.concatenate([tq, gq]).mean(0), radius_m=SCENE_RADIUS_M,
+                           exclude_self=True, extra=robot.gripper_points(64))
+
+
 class PredictFlow(StepBehaviour):
     """Queries (tool:target = 3:1) + scene cloud → flow (Nq, T, 3) → `/step<i>/flow`."""
 
@@ -149,7 +167,7 @@ class PredictFlow(StepBehaviour):
     def predict(self, seed_offset: int = 0) -> Status:
         ctx = self.ctx
         rng = np.random.default_rng(ctx.seed + 1000 * self.step + seed_offset)
-        nt, ng = self.nq * 3 // 4, self.nq - self.nq * 3 // 4
+        nt = self.nq * 3 // 4
         target: Region = self.get("target_region")
         tool_region: Region | None = self.get("tool_region")
         tool_pts = tool_region.points if (tool_region is not None and SKILLS[self.op].kind == "o2o") \
@@ -157,13 +175,8 @@ class PredictFlow(StepBehaviour):
         if tool_region is not None:  # the whole held object as stored at grasp time, blade included
             model_pts = held_model_points(self.get("/held_model"), tool_region.object_id, ctx.robot.tcp())
             tool_pts = tool_pts if model_pts is None else model_pts
-        tq = tool_pts[rng.choice(len(tool_pts), nt, replace=len(tool_pts) < nt)]
-        gq = target.points[rng.choice(len(target.points), ng, replace=len(target.points) < ng)]
-        # the training scenes' kind of cloud: the interaction region, the robot replaced by its finger pads
-        pads = ctx.robot.gripper_points(64)
-        scene = self.get("obs").scene_cloud(ctx.n_scene_points, seed=ctx.seed + self.step,
-                                            centre=np.concatenate([tq, gq]).mean(0), radius_m=SCENE_RADIUS_M,
-                                            exclude_self=True, extra=pads)
+        tq, gq = sample_queries(tool_pts, target.points, self.nq, rng)
+        scene = interaction_scene(self.get("obs"), ctx.robot, tq, gq, ctx.n_scene_points, ctx.seed + self.step)
         context = {"target_points": target.points}  # the whole grounded region (door geometry)
         door = self._door(target, tool_pts.mean(axis=0))
         if door is not None:  # the hinge as first seen, the angle since followed by the hand's turn
@@ -177,7 +190,7 @@ class PredictFlow(StepBehaviour):
 
             q.context.update(tool_points=tool_pts, target_points=hook_points(ctx.memory, target.object_id, target.points))
         flow = ctx.flow.predict(q, seed=ctx.seed + 7 * self.step + seed_offset)
-        rows = _moving_rows(self.op, nt, ng)
+        rows = _moving_rows(self.op, nt, len(gq))
         self.put("flow", flow)
         self.put("flow_rows", rows)
         self.put("T_ee0", ctx.robot.tcp())

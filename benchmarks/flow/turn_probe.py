@@ -94,12 +94,13 @@ def demonstrator_one(job: tuple) -> dict[str, Any]:
     import torch
     from scipy.spatial.transform import Rotation
 
-    from flow.base import SCENE_RADIUS_M, FlowQuery, task_text
+    from flow.base import FlowQuery, task_text
     from flow.model.predictor import DiffusionFlow
     from grounding.base import make_grounder
     from runtime.interface import RobotInterface
     from runtime.props_state import handle_turn_to_peg
     from scenario_runs import run_with_hook
+    from skills.behaviours import interaction_scene, sample_queries
 
     scenario, checkpoint, seed = job
     torch.set_num_threads(1)
@@ -120,11 +121,8 @@ def demonstrator_one(job: tuple) -> dict[str, Any]:
             tool, target = (grounder.ground(obs, o, text[o]).points for o in (mug, hook))
         except Exception:  # noqa: BLE001 - a view the grounder cannot read is skipped, as a missed frame
             return
-        rng = np.random.default_rng(seed + tick)
-        tq = tool[rng.choice(len(tool), 96, replace=len(tool) < 96)]  # PredictFlow's 128 queries, 3:1
-        gq = target[rng.choice(len(target), 32, replace=len(target) < 32)]
-        scene = obs.scene_cloud(2048, seed=seed + tick, centre=np.concatenate([tq, gq]).mean(0),
-                                radius_m=SCENE_RADIUS_M, exclude_self=True, extra=robot.gripper_points(64))
+        tq, gq = sample_queries(tool, target, 128, np.random.default_rng(seed + tick))  # as PredictFlow does
+        scene = interaction_scene(obs, robot, tq, gq, 2048, seed + tick)
         q = FlowQuery(scene=scene, tool=tq, target=gq, text=task_text("hang_on", text[mug], text[hook]), op="hang_on",
                       context={"target_points": target})
         recs.append({"t": w.sim_time, "needed_deg": float(np.degrees(handle_turn_to_peg(w, mug, hook))),

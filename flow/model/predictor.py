@@ -59,12 +59,17 @@ class DiffusionFlow(FlowPredictor):
         self.horizon = m.horizon
         self.num_threads = num_threads  # torch intra-op threads during predict (None: leave as is)
 
+    def _axes(self, query: FlowQuery) -> np.ndarray:
+        """R_local_world (3, 3) of the network's frame (`model.axes`), from the whole query set."""
+        roles = np.r_[np.zeros(len(query.tool)), np.ones(len(query.target))].astype(np.int64)
+        return local_axes(query.queries.astype(np.float32), roles, self.cfg.model.axes)
+
     def _inputs(self, query: FlowQuery, seed: int, drop_target: bool = False) -> tuple[torch.Tensor, ...]:
         """Network inputs in the local frame; `drop_target`: the tool queries alone and the scene without
         the points by the target (the guidance's target-free branch, as `train.drop_target_p` trains it)."""
         q = query.queries.astype(np.float32)  # (Nq, 3)
         roles = np.r_[np.zeros(len(query.tool)), np.ones(len(query.target))].astype(np.int64)
-        R = local_axes(q, roles, self.cfg.model.axes)  # R_local_world, from the whole query set
+        R = self._axes(query)
         scene = np.asarray(query.scene, np.float32)
         if len(scene) > self.max_scene:  # seeded subsample of very dense scenes
             scene = scene[np.sort(np.random.default_rng(seed).choice(len(scene), self.max_scene, replace=False))]
@@ -101,8 +106,7 @@ class DiffusionFlow(FlowPredictor):
             return torch.cat([e_u + w * (e[:, :nt] - e_u), e[:, nt:]], dim=1)
 
         x0 = self.diffusion.ddim_sample(eps_fn, (m_samples, nq, m, 3), gen, self.sample_steps, device=self.device)
-        R = torch.from_numpy(local_axes(query.queries.astype(np.float32), np.r_[np.zeros(nt), np.ones(nq - nt)],
-                                        self.cfg.model.axes)).to(self.device)
+        R = torch.from_numpy(self._axes(query)).to(self.device)
         disp = x0 * self.cfg.diffusion.disp_scale @ R  # (M, Nq, m, 3) metres, local → world axes
         q0 = torch.from_numpy(query.queries.astype(np.float32)).to(self.device)
         flow = torch.cat([q0.expand(m_samples, nq, 3).unsqueeze(2), q0[None, :, None] + disp.cumsum(2)], dim=2)

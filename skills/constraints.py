@@ -62,3 +62,42 @@ class DoorArc:
             return waypoints
         h = door["hinge"]
         return about_hinge(waypoints, T0, np.asarray(h.point, float), np.asarray(h.axis, float), self.max_turn_rad)
+
+
+@dataclass(frozen=True)
+class RingAlongPeg:
+    """hang_on: a peg threads a handle ring only with the ring's hole along it. Each waypoint is turned
+    about the vertical through the ring's hole (where the flow put it) by the yaw that lays the hole's
+    axis along the peg, ramped over the prediction's waypoints: the flow decides where the ring goes,
+    the peg its heading. Both from the camera: `read_mug(T_world_ee)` → the held mug's points (N, 3)
+    with the hand at that pose (the grasp-time model), `read_peg()` → the hook's points (M, 3); either
+    None: the waypoints are kept."""
+
+    read_mug: Callable[[np.ndarray], np.ndarray | None]
+    read_peg: Callable[[], np.ndarray | None]
+    max_turn_rad: float = np.radians(45.0)  # per prediction, either way
+
+    def __call__(self, waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
+        from skills.hang_geometry import mug_handle, peg_geometry, turn_to_peg
+        from skills.poses import Z_UP
+
+        mug, hook = self.read_mug(T0), self.read_peg()
+        if mug is None or hook is None or not waypoints:
+            return waypoints
+        try:
+            H, P = mug_handle(mug), peg_geometry(hook)
+        except ValueError:  # no rim or no peg in the points: nothing to align
+            return waypoints
+        out, n = [], len(waypoints)
+        for k, W in enumerate(waypoints):
+            M = W @ np.linalg.inv(T0)  # T0 → W, world frame
+            hole = M[:3, :3] @ H.hole + M[:3, 3]
+            d = M[:3, :3] @ H.direction
+            d[2] = 0.0
+            if np.linalg.norm(d) < 1e-6:  # the mug tipped on its side: no heading to set
+                out.append(W)
+                continue
+            yaw = float(np.clip(turn_to_peg(d / np.linalg.norm(d), P.direction), -self.max_turn_rad,
+                                self.max_turn_rad))
+            out.append(rotated_about(W, Z_UP, yaw * (k + 1) / n, hole))
+        return out

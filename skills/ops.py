@@ -14,7 +14,7 @@ import py_trees
 from grounding.base import GroundingError
 from runtime.spec import Step
 from skills.behaviours import ExecuteFlow, Ground, PredictFlow, Survey, VerifyFlow
-from skills.constraints import DoorArc, slide_in_plane
+from skills.constraints import DoorArc, RingAlongPeg, slide_in_plane
 from skills.grasp_behaviours import ExecuteGrasp, GraspLost, PlanGrasp
 from skills.contact import PreContact
 from skills.context import SkillContext
@@ -236,6 +236,14 @@ class _Retreat(py_trees.behaviour.Behaviour):
         return py_trees.common.Status.RUNNING
 
 
+def _ring_along_peg(ctx: SkillContext, step: Step, state: dict) -> RingAlongPeg:
+    """hang_on's heading: the held mug (grasp-time model at the hand) against the hook seen at the step's start."""
+    from skills.behaviours import held_model_points
+
+    return RingAlongPeg(lambda T: held_model_points(ctx.read("/held_model"), step.tool, T),
+                        lambda: state.get("target_points"))
+
+
 def _generic_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Behaviour:
     from flow.articulation import is_hinged
     from skills.registry import SKILLS
@@ -256,7 +264,8 @@ def _generic_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.B
     from flow.articulation import MAX_TURN_RAD
 
     constrain = slide_in_plane if planar else \
-        DoorArc(lambda: ctx.read(f"/step{i}/door"), MAX_TURN_RAD) if hinged else None
+        DoorArc(lambda: ctx.read(f"/step{i}/door"), MAX_TURN_RAD) if hinged else \
+        _ring_along_peg(ctx, step, state) if step.op == "hang_on" and step.params.get("heading") != "flow" else None
     children = [*grounds, _Record(ctx, i, step, state), *pre, predict, VerifyFlow(ctx, i, step.op, predict),
                 ExecuteFlow(ctx, i, step.op, predict, regrounds, _post_condition(step.op, ctx, step, state),
                             constrain=constrain, state=state)]

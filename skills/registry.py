@@ -124,6 +124,9 @@ for _spec in (
               description="press the target button down past its switch point"),
     SkillSpec("hang_on", "o2o", ("hook",), tool_types=("mug", "cup", "basket"),
               holds="tool", releases=True, aliases=("hang-on", "hang"),
+              params=(_P("heading", str, "peg", choices=("peg", "flow"),
+                         help="the held mug's heading: turned so its handle ring's hole lies along the peg "
+                              "(perceived), or the flow's own rotation"),),
               description="hang the held tool on the target hook's peg"),
     SkillSpec("cut", "o2o", ("fruit",), tool_types=("knife",), holds="tool",
               description="cut the target with the held blade in a downward stroke"),

@@ -173,3 +173,32 @@ def test_threaded_is_the_peg_through_the_ring_past_the_stopper():
     assert "outside the ring" in threaded(replace(H, hole=on_peg + [0, 0, 0.03]), P)  # above it
     a = np.radians(90.0 + THREAD_TURN_DEG + 10)
     assert "turned" in threaded(replace(H, hole=on_peg, direction=np.array([np.cos(a), np.sin(a), 0.0])), P)
+
+
+def test_ring_along_peg_turns_the_held_mug_about_its_hole_to_lay_the_ring_along_the_peg():
+    from skills.constraints import RingAlongPeg
+    from skills.hang_geometry import mug_handle, peg_geometry, turn_to_peg
+    from skills.poses import frame
+
+    mug, hook = _synthetic_mug(115.0), _synthetic_hook(180.0)  # the ring needs −25° (test above)
+    T0 = frame([0.5, 0.0, 0.09], [0, 0, -1.0], [1.0, 0, 0])  # top-down at the rim, T_world_ee
+    model = (T0[:3, :3].T @ (mug - T0[:3, 3]).T).T  # the mug in the TCP frame (the grasp-time model)
+
+    def at(T: np.ndarray) -> np.ndarray:
+        return (T[:3, :3] @ model.T).T + T[:3, 3]
+
+    W = [T0.copy() for _ in range(3)]
+    for k, V in enumerate(W):
+        V[:3, 3] += [0.03 * (k + 1), 0.02 * (k + 1), 0.05 * (k + 1)]  # the flow's carry, no turn
+    out = RingAlongPeg(at, lambda: hook)(W, T0)
+    P = peg_geometry(hook)
+    H0 = mug_handle(mug)
+    for k, (V, Wk) in enumerate(zip(out, W)):
+        hole_flow = Wk[:3, :3] @ T0[:3, :3].T @ (H0.hole - T0[:3, 3]) + Wk[:3, 3]
+        Hk = mug_handle(at(V))
+        assert np.linalg.norm(Hk.hole - hole_flow) < 0.004  # the ring where the flow put it
+        left = np.degrees(turn_to_peg(Hk.direction, P.direction))
+        assert abs(left - (-25.0) * (1 - (k + 1) / 3)) < 3.0  # ramped: aligned at the horizon's end
+    capped = RingAlongPeg(at, lambda: hook, max_turn_rad=np.radians(10))(W, T0)[-1]
+    assert abs(np.degrees(turn_to_peg(mug_handle(at(capped)).direction, P.direction)) + 15.0) < 3.0
+    assert RingAlongPeg(at, lambda: None)(W, T0) == W  # no hook seen: the flow's waypoints

@@ -101,13 +101,13 @@ def _oracle_release(state: dict[str, Any]):
 def run_one(job: tuple) -> dict[str, Any]:
     from scenario_runs import run_with_hook
 
-    scenario, flow, seed, policy, oracle = job
+    scenario, flow, seed, policy, oracle, heading = job
     state: dict[str, Any] = {}
     if oracle:
         ops, orig, patched = _oracle_release(state)
         ops._post_condition = patched
     try:
-        r = run_with_hook(scenario, flow, seed, _ring_hook(state), policy)
+        r = run_with_hook(scenario, flow, seed, _ring_hook(state), policy, {"hang_on": {"heading": heading}})
     finally:
         if oracle:
             ops._post_condition = orig
@@ -167,6 +167,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--labels", default=None, help="comma-separated panel names for the --png, one per --flow")
     ap.add_argument("--oracle-release", action="store_true",
                     help="also let go when the simulator says the ring is threaded (an upper bound, not a policy)")
+    ap.add_argument("--heading", choices=("peg", "flow"), default="peg",
+                    help="hang_on's `heading` step parameter: the ring turned along the seen peg (default) or the flow's rotation")
     args = ap.parse_args(argv)
     labels = args.labels.split(",") if args.labels else None
     if labels is not None and len(labels) != len(args.flow):
@@ -174,7 +176,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.from_json:
         plot(json.loads(Path(args.from_json).read_text())["runs"], args.flow, args.png, labels)
         return 0
-    jobs = [(args.scenario, f, s, args.policy, args.oracle_release) for f in args.flow
+    jobs = [(args.scenario, f, s, args.policy, args.oracle_release, args.heading) for f in args.flow
             for s in range(args.first_seed, args.first_seed + args.seeds)]
     rows = run_all(run_one, jobs, args.jobs, "hang aim")
     report(args, rows, summarise, lambda: plot(rows, args.flow, args.png, labels))

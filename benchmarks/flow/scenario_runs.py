@@ -13,9 +13,10 @@ if str(ROOT) not in sys.path:
 
 
 def run_with_hook(scenario: str, flow: str, seed: int, on_tick: Callable[[Any, int], None],
-                  policy: str = "affordance") -> dict[str, Any]:
+                  policy: str = "affordance", params: dict[str, dict[str, Any]] | None = None) -> dict[str, Any]:
     """The scenario's canonical plan, run with `policy` and `flow`; `on_tick(world, tick)` is
-    called every control tick (it may read simulator state: a measurement, never the policy's input)."""
+    called every control tick (it may read simulator state: a measurement, never the policy's input).
+    `params` {op: {name: value}} overrides those step parameters of every step of that op."""
     import torch
 
     torch.set_num_threads(1)
@@ -23,9 +24,11 @@ def run_with_hook(scenario: str, flow: str, seed: int, on_tick: Callable[[Any, i
     from runtime.executor import RunOptions, run_steps
     from runtime.scenario import load_scenario
 
+    from dataclasses import replace
+
     scn = load_scenario(scenario)
-    return run_steps(scn, canonicalize(scn.steps, scn.objects), RunOptions(seed=seed, flow=flow, policy=policy,
-                                                                                 on_tick=on_tick))
+    steps = [replace(st, params={**st.params, **(params or {}).get(st.op, {})}) for st in canonicalize(scn.steps, scn.objects)]
+    return run_steps(scn, steps, RunOptions(seed=seed, flow=flow, policy=policy, on_tick=on_tick))
 
 
 def run_all(fn: Callable[[tuple], dict[str, Any]], jobs: Sequence[tuple], n_jobs: int, desc: str) -> list[dict[str, Any]]:

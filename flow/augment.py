@@ -41,3 +41,28 @@ def turn_tool(scene: np.ndarray, flow: np.ndarray, roles: np.ndarray, deg: float
         c = flow[tool, t].mean(0)
         flow[tool, t] = (flow[tool, t] - c) @ _rz(deg * (1.0 - t / max(T - 1, 1))).T + c
     return scene, flow
+
+
+def shift_target(scene: np.ndarray, tool0: np.ndarray, flow: np.ndarray, roles: np.ndarray,
+                 delta: np.ndarray, radius: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+    """A clip with its target moved by delta (3,) and the tool's motion bent to follow it.
+
+    scene (Ns, 6), tool0 (Nt, 3) the clip's tool queries, flow (Nq, T, 3) with roles (Nq,) (1 target):
+    the target rows and the scene points within `radius` of a target query (and not of a tool query)
+    move by delta; the tool rows gain delta · t / (T − 1), so the tool reaches the moved target's
+    relation to it by the clip's last frame (what a demonstrator heading for the moved target does
+    in the last approach). → (scene, flow), copies.
+    """
+    scene, flow = scene.copy(), flow.copy()
+    tgt = flow[roles == 1, 0]
+    if len(tgt):
+        scene[target_points_mask(scene[:, :3], tool0, tgt, radius), :3] += delta
+    flow[roles == 1] += delta
+    ramp = np.linspace(0.0, 1.0, flow.shape[1])[:, None] * delta  # (T, 3)
+    flow[roles == 0] += ramp
+    return scene, flow
+
+
+def without_target(scene: np.ndarray, tool0: np.ndarray, target0: np.ndarray, radius: float = 0.02) -> np.ndarray:
+    """The scene (Ns, 6) with the points by the target removed: what the target-free (guidance) branch sees."""
+    return scene[~target_points_mask(scene[:, :3], tool0, target0, radius)]

@@ -134,7 +134,7 @@ class DiffusionConfig:
     clip_x0: float = 4.0  # clamp of x̂_0 during sampling, normalised units (0.2 m per step; 0 = off)
     aggregate: str = "mean"  # "mean" | "medoid" over the M samples
     # target guidance at sampling (classifier-free style): the tool rows' ε = ε_u + w (ε_c − ε_u), ε_u the
-    # prediction without the target (`flow.dataset.without_target`); 1 = the plain conditional model.
+    # prediction without the target (`flow.augment.without_target`); 1 = the plain conditional model.
     # Needs a model trained with `train.drop_target_p` > 0.
     guidance: float = 1.0
     guidance_ops: str = ""  # the ops it applies to ("cut" or "cut+hang_on"; "," also separates); "" = all
@@ -223,7 +223,7 @@ class TrainConfig:
     # learning-rate multiplier for the modules a warm start (--init) adds (e.g. `cross_role`): a new,
     # zero-initialised layer learns at lr × new_lr_mult while the warm-started weights keep lr
     new_lr_mult: float = 1.0
-    # target-shift augmentation (`flow.dataset.shift_target`): clips of these ops ("cut,hang_on") whose
+    # target-shift augmentation (`flow.augment.shift_target`): clips of these ops ("cut,hang_on") whose
     # tool ends within shift_near m of the target have, with probability shift_p, the target moved by up
     # to shift_m horizontally and the tool's motion bent to follow it. "" = off
     shift_ops: str = ""
@@ -232,7 +232,7 @@ class TrainConfig:
     shift_near: float = 0.08
     # condition dropout for target guidance (`diffusion.guidance`): with probability drop_target_p a
     # clip that has both roles is shown without its target (tool queries only, the scene points by the
-    # target removed: `flow.dataset.without_target`), so the model also learns the target-free motion
+    # target removed: `flow.augment.without_target`), so the model also learns the target-free motion
     drop_target_p: float = 0.0
     drop_target_ops: str = ""  # the ops whose clips it applies to ("cut,hang_on"); "" = every op
     # tool-turn augmentation (`flow.augment.turn_tool`): clips of these ops ("hang_on") have, with

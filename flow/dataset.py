@@ -1,4 +1,4 @@
-"""Flow samples: shard reader/writer, synthetic generator, training view.
+"""Flow samples: shard reader/writer, training view (synthetic samples: flow/synthetic.py).
 
 A sample is a dict:
   scene (Ns, 6) f32 xyz+rgb · tool (Nt, 3) f32 · target (Ng, 3) f32 ·
@@ -27,7 +27,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from flow.augment import target_points_mask, turn_tool
+from flow.augment import shift_target, turn_tool, without_target
 from flow.base import HORIZON
 
 STR_KEYS = ("text", "op", "episode", "object_instance")  # read back into every sample
@@ -232,101 +232,6 @@ class FlowDataset(Dataset):
         return out
 
 
-# ----------------------------------------------------------------------------- synthetic data
-
-COLOURS = {"red": (0.85, 0.1, 0.1), "green": (0.1, 0.7, 0.2), "blue": (0.1, 0.2, 0.85), "yellow": (0.9, 0.85, 0.1)}
-DIRS = {"left": (0.0, 1.0), "right": (0.0, -1.0), "forward": (1.0, 0.0), "backward": (-1.0, 0.0)}
-OPS = ("pickup", "push", "pull", "open")
-
-
-def _box_points(rng: np.random.Generator, c: np.ndarray, size: np.ndarray, n: int) -> np.ndarray:
-    """n points on the top and four sides of an axis-aligned box resting on z = 0."""
-    face = rng.integers(0, 5, n)
-    u = rng.uniform(-0.5, 0.5, (n, 3)) * size
-    p = c + u
-    p[:, 2] = rng.uniform(0, size[2], n)
-    top = face == 0
-    p[top, 2] = size[2]
-    for f, (ax, sgn) in enumerate(((0, 1), (0, -1), (1, 1), (1, -1)), start=1):
-        sel = face == f
-        p[sel, ax] = c[ax] + sgn * size[ax] / 2
-    return p
-
-
-def make_synthetic(n: int, seed: int = 0, n_scene: int = 2048, n_tool: int = 16, n_target: int = 48,
-                   horizon: int = HORIZON, n_instances: int = 12) -> list[Sample]:
-    """Box scenes; the op (named in the text) moves the tool+target queries.
-
-    pickup: lift 0.10-0.15 m · push {left,right,forward,backward}: slide 0.08-0.15 m ·
-    pull: slide toward the camera (-x) 0.08-0.15 m · open: the lid (top-face
-    queries) and the gripper rotate 45-75° about the box's back top edge, the
-    side queries stay. Positions follow a linear profile plus 2 mm jitter.
-    """
-    rng = np.random.default_rng(seed)
-    inst_rng = np.random.default_rng(12345)
-    cnames = list(COLOURS)
-    instances = [(cnames[i % len(cnames)], inst_rng.uniform([0.05, 0.05, 0.04], [0.12, 0.12, 0.10]))
-                 for i in range(n_instances)]
-    out: list[Sample] = []
-    for i in range(n):
-        iid = int(rng.integers(n_instances))
-        colour, size = instances[iid]
-        offset = np.array([*rng.uniform(-0.3, 0.3, 2), 0.0])  # world placement of the workspace
-        c = offset + np.array([*rng.uniform(-0.1, 0.1, 2), 0.0])
-        # distractor of another colour
-        dcol = cnames[(cnames.index(colour) + 1 + int(rng.integers(len(cnames) - 1))) % len(cnames)]
-        dsize = rng.uniform([0.05, 0.05, 0.04], [0.12, 0.12, 0.10])
-        dc = c + np.array([*(rng.choice([-1, 1], 2) * rng.uniform(0.15, 0.22, 2)), 0.0])
-        n_tab = n_scene // 2
-        n_box = (n_scene - n_tab) // 2
-        tab = np.c_[offset[:2] + rng.uniform(-0.4, 0.4, (n_tab, 2)), np.zeros(n_tab)]
-        pts = [tab, _box_points(rng, c, size, n_box), _box_points(rng, dc, dsize, n_scene - n_tab - n_box)]
-        rgb = [np.full((n_tab, 3), 0.55), np.tile(COLOURS[colour], (n_box, 1)),
-               np.tile(COLOURS[dcol], (n_scene - n_tab - n_box, 1))]
-        scene = np.c_[np.concatenate(pts), np.clip(np.concatenate(rgb) + rng.normal(0, 0.03, (n_scene, 3)), 0, 1)]
-        target = _box_points(rng, c, size, n_target)
-        op = OPS[int(rng.integers(len(OPS)))]
-        top_z = size[2]
-        grip = lambda centre: centre + rng.normal(0, 0.008, (n_tool, 3))  # noqa: E731
-        frac = np.linspace(0.0, 1.0, horizon)
-        if op == "open":
-            tool = grip(c + np.array([size[0] / 2, 0, top_z + 0.01]))
-            hinge = c + np.array([-size[0] / 2, 0, top_z])
-            ang = np.deg2rad(rng.uniform(45, 75))
-            moving = np.r_[np.ones(n_tool, bool), target[:, 2] >= top_z - 1e-6]
-            q0 = np.concatenate([tool, target])
-            flow = np.repeat(q0[:, None], horizon, 1)
-            for t, f in enumerate(frac):
-                a = -ang * f  # rotate about +y at the hinge: front edge goes up
-                rot = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
-                flow[moving, t] = (q0[moving] - hinge) @ rot.T + hinge
-            text = f"open the lid of the {colour} box"
-        else:
-            if op == "pickup":
-                d = np.array([0, 0, rng.uniform(0.10, 0.15)])
-                tool = grip(c + np.array([0, 0, top_z + 0.01]))
-                text = f"pick up the {colour} box"
-            elif op == "push":
-                dname = list(DIRS)[int(rng.integers(len(DIRS)))]
-                u = np.array([*DIRS[dname], 0.0])
-                d = u * rng.uniform(0.08, 0.15)
-                tool = grip(c - u * (size.max() / 2 + 0.02) + np.array([0, 0, top_z / 2]))
-                text = f"push the {colour} box {dname}"
-            else:
-                d = np.array([-rng.uniform(0.08, 0.15), 0, 0])
-                tool = grip(c + np.array([0, 0, top_z + 0.01]))
-                text = f"pull the {colour} box toward you"
-            q0 = np.concatenate([tool, target])
-            flow = q0[:, None] + frac[None, :, None] * d
-        jitter = rng.normal(0, 0.002, flow.shape)
-        jitter[:, 0] = 0
-        flow = (flow + jitter).astype(np.float32)
-        out.append({"scene": scene.astype(np.float32), "tool": flow[:n_tool, 0].copy(), "target": flow[n_tool:, 0].copy(),
-                    "flow": flow, "text": text, "op": op, "episode": f"syn{seed}_{i // 4}",
-                    "object_instance": f"box{iid:02d}"})
-    return out
-
-
 # ----------------------------------------------------------------------------- training view
 
 def local_frame(queries: np.ndarray, roles: np.ndarray | None = None, frame: str = "queries") -> np.ndarray:
@@ -354,31 +259,6 @@ def local_axes(queries: np.ndarray, roles: np.ndarray | None = None, axes: str =
     if a @ (c - queries[roles == 0, :2].mean(0)) < 0:
         a = -a
     return np.array([[a[0], a[1], 0.0], [-a[1], a[0], 0.0], [0.0, 0.0, 1.0]], np.float32)
-
-
-def shift_target(scene: np.ndarray, tool0: np.ndarray, flow: np.ndarray, roles: np.ndarray,
-                 delta: np.ndarray, radius: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
-    """A clip with its target moved by delta (3,) and the tool's motion bent to follow it.
-
-    scene (Ns, 6), tool0 (Nt, 3) the clip's tool queries, flow (Nq, T, 3) with roles (Nq,) (1 target):
-    the target rows and the scene points within `radius` of a target query (and not of a tool query)
-    move by delta; the tool rows gain delta · t / (T − 1), so the tool reaches the moved target's
-    relation to it by the clip's last frame (what a demonstrator heading for the moved target does
-    in the last approach). → (scene, flow), copies.
-    """
-    scene, flow = scene.copy(), flow.copy()
-    tgt = flow[roles == 1, 0]
-    if len(tgt):
-        scene[target_points_mask(scene[:, :3], tool0, tgt, radius), :3] += delta
-    flow[roles == 1] += delta
-    ramp = np.linspace(0.0, 1.0, flow.shape[1])[:, None] * delta  # (T, 3)
-    flow[roles == 0] += ramp
-    return scene, flow
-
-
-def without_target(scene: np.ndarray, tool0: np.ndarray, target0: np.ndarray, radius: float = 0.02) -> np.ndarray:
-    """The scene (Ns, 6) with the points by the target removed: what the target-free (guidance) branch sees."""
-    return scene[~target_points_mask(scene[:, :3], tool0, target0, radius)]
 
 
 class TrainView(Dataset):

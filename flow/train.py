@@ -24,7 +24,8 @@ import torch.distributed as dist
 from torch.utils.data import DataLoader, DistributedSampler, RandomSampler, WeightedRandomSampler
 
 from flow.config import PRESETS, FlowConfig, preset, split_ops
-from flow.dataset import FlowDataset, TrainView, collate, make_synthetic
+from flow.dataset import FlowDataset, TrainView, collate
+from flow.synthetic import make_synthetic
 from flow.diffusion import Diffusion
 from flow.losses import total_loss
 from flow.model.checkpoint import load_checkpoint, save_checkpoint

@@ -11,7 +11,8 @@ import torch
 
 from flow.config import preset
 from flow.cvae import CVAEFlow, CVAENet, cvae_loss, load_cvae, save_cvae, train_cvae
-from flow.dataset import make_synthetic, write_dataset
+from flow.dataset import write_dataset
+from flow.synthetic import make_synthetic
 from flow.evaluate import DEFAULT_CKPT, DEFAULT_DATA, _zero_predictor, load_split, main, score, summarise, write_heldout
 from flow.model.checkpoint import save_checkpoint
 from flow.model.evaluate import to_query

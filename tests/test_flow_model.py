@@ -9,7 +9,8 @@ import torch
 
 from flow.base import FLOWS, FlowQuery
 from flow.config import DiffusionConfig, FlowConfig, LossConfig, ModelConfig, preset
-from flow.dataset import FlowDataset, TrainView, check_sample, collate, make_synthetic, write_dataset
+from flow.dataset import FlowDataset, TrainView, check_sample, collate, write_dataset
+from flow.synthetic import make_synthetic
 from flow.diffusion import Diffusion, make_betas
 from flow.losses import acc_loss, diff_loss, motion_weights, rigid_loss, robust, step_loss, total_loss
 from flow.model.checkpoint import load_checkpoint, save_checkpoint
@@ -363,7 +364,7 @@ def test_target_axes_make_the_prediction_turn_with_the_layout():
 def test_target_dropout_and_guidance():
     """train.drop_target_p shows a clip as tool rows only, without the scene points by the target;
     guidance w = 1 is the plain model, w ≠ 1 changes the tool rows only (ε_u + w (ε_c − ε_u))."""
-    from flow.dataset import without_target
+    from flow.augment import without_target
 
     rng = np.random.default_rng(0)
     tool0, target0 = rng.normal(0, 0.01, (6, 3)), rng.normal(0, 0.01, (4, 3)) + [0.3, 0, 0]
@@ -407,7 +408,7 @@ def test_target_shift_moves_the_target_and_bends_the_tool_to_follow():
     """shift_target: target rows and the scene points by the target move by δ, points by the tool stay,
     the tool's first frame stays and its last gains δ; TrainView applies it only to the named ops'
     clips whose tool ends by the target."""
-    from flow.dataset import shift_target
+    from flow.augment import shift_target
 
     T = 4
     tool0 = np.array([[0.0, 0, 0.1], [0.01, 0, 0.1]], np.float32)

@@ -8,7 +8,8 @@ import pytest
 import torch
 
 from flow.config import preset
-from flow.dataset import make_synthetic, write_dataset
+from flow.dataset import write_dataset
+from flow.synthetic import make_synthetic
 from flow.model.checkpoint import load_checkpoint
 from flow.model.network import FlowNet
 from flow.train import build_config, lr_at, main, resume_path, spawn_local, train, warm_start

@@ -33,9 +33,9 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 def _moved_target(s: dict, shift: np.ndarray) -> dict:
     """The clip with its target (queries, flow rows, nearby scene points) moved by shift (3,):
-    `flow.dataset.shift_target`, the training augmentation's move (the tool's recorded rows, which
+    `flow.augment.shift_target`, the training augmentation's move (the tool's recorded rows, which
     bend with it, are not read here)."""
-    from flow.dataset import shift_target
+    from flow.augment import shift_target
 
     nt = len(s["tool"])
     roles = (np.arange(len(s["flow"])) >= nt).astype(np.int64)

@@ -155,7 +155,8 @@ class ValCallback:
 
 def sanity(steps: int, n: int = 600, seed: int = 0, out: str = "runs/flow_sanity.safetensors") -> dict[str, Any]:
     from flow.config import preset
-    from flow.dataset import make_synthetic, split_by_instance
+    from flow.dataset import split_by_instance
+    from flow.synthetic import make_synthetic
     from flow.model.predictor import DiffusionFlow
     from flow.train import train
 

@@ -20,7 +20,8 @@ import torch
 
 from flow.base import FlowPredictor, FlowQuery, register_flow
 from flow.config import FlowConfig, split_ops
-from flow.dataset import local_axes, local_frame, without_target
+from flow.augment import without_target
+from flow.dataset import local_axes, local_frame
 from flow.diffusion import Diffusion
 from flow.model.checkpoint import load_checkpoint
 from flow.model.network import FlowNet

@@ -12,7 +12,7 @@ own after `@` (commas separate the routes):
 
 Members are built on the first query of their op, so a run loads only what its plan uses. The shipped `diffusion`
 flow is itself one of these: the stage-10 checkpoint for every op, the stage-25 guided checkpoint for
-cut (`SHIPPED_ROUTES`; docs/flow-model.md). Every predictor option given to the shipped flow
+cut and the stage-27 hang_on specialist (`SHIPPED_ROUTES`; docs/flow-model.md). Every predictor option given to the shipped flow
 (`diffusion:n_samples=8`) goes to each of its members.
 """
 from __future__ import annotations
@@ -26,8 +26,10 @@ from flow.base import (SHIPPED_CHECKPOINT, FlowPredictor, FlowQuery, make_flow, 
 from flow.data.annotate import OPS
 
 # the shipped default: SHIPPED_CHECKPOINT (stage 10) for every op but these; cut: stage 25, its embedded
-# config target guidance w 1.4, M 8
-SHIPPED_ROUTES = {"cut": SHIPPED_CHECKPOINT.parent / "stage25_guided.safetensors"}
+# config target guidance w 1.4, M 8; hang_on: stage 27 (the hang_on specialist), its embedded config the
+# medoid of M 4 samples
+SHIPPED_ROUTES = {"cut": SHIPPED_CHECKPOINT.parent / "stage25_guided.safetensors",
+                  "hang_on": SHIPPED_CHECKPOINT.parent / "stage27_hang_on.safetensors"}
 
 
 @register_flow("per_op")
@@ -96,6 +98,7 @@ def check_route(op: str, route: Any) -> None:
 
 
 def shipped_flow(**member_options: Any) -> PerOpFlow:
-    """The default learned flow (`--flow diffusion`): stage 10, with the stage-25 guided model for cut."""
+    """The default learned flow (`--flow diffusion`): stage 10, with the stage-25 guided model for cut and the
+    stage-27 specialist for hang_on."""
     return PerOpFlow(str(SHIPPED_CHECKPOINT), _member_options=member_options,
                      **{op: str(p) for op, p in SHIPPED_ROUTES.items()})

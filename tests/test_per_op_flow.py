@@ -54,13 +54,17 @@ def test_bad_routes_are_named():
     assert "_member_options" not in flow_option_names("per_op")
 
 
-def test_shipped_flow_is_stage10_with_the_guided_cut_model():
+def test_shipped_flow_is_stage10_with_the_guided_cut_model_and_the_hang_on_specialist():
     f = make_flow("diffusion")
     assert isinstance(f, PerOpFlow)
     assert f.spec_for("pour") == str(SHIPPED_CHECKPOINT) and f.spec_for("cut") == str(SHIPPED_ROUTES["cut"])
     cut = f.for_op("cut")
     assert cut.guidance == pytest.approx(1.4) and cut.n_samples == 8 and cut.guidance_ops == ("cut",)
-    assert f.for_op("place").guidance == 1.0
+    assert f.for_op("place").guidance == 1.0 and f.for_op("place").aggregate == "mean"
+    assert f.spec_for("hang_on") == str(SHIPPED_ROUTES["hang_on"])
+    hang = f.for_op("hang_on")
+    assert hang.aggregate == "medoid" and hang.n_samples == 4 and hang.guidance == 1.0
+    assert make_flow("diffusion:aggregate=mean").for_op("hang_on").aggregate == "mean"  # options reach every member
     assert make_flow("diffusion:n_samples=2").for_op("cut").n_samples == 2
     assert type(make_flow(str(SHIPPED_CHECKPOINT))).__name__ == "DiffusionFlow"  # a path is that one model
 

@@ -114,8 +114,6 @@ def handle_turn_to_peg(w, mug: str, hook: str) -> float:
     """The turn about the vertical (rad, + counter-clockwise, within ±90°) that puts the mug's handle
     across the hook's peg (the ring's hole axis along it): what the scripted demonstrator turns the held
     mug by before it threads the peg. Privileged (simulator poses)."""
-    e = peg_axis(w, hook)[1]
-    hdir = part_frame(w, mug, "handle")[:3, 0]
-    across = np.cross([0.0, 0.0, 1.0], e)
-    a = np.arctan2(across[1], across[0]) - np.arctan2(hdir[1], hdir[0])
-    return float((a + np.pi / 2) % np.pi - np.pi / 2)  # either way across: the smaller turn
+    from skills.hang_geometry import turn_to_peg  # the same turn as the camera-only policy's, on true poses
+
+    return turn_to_peg(part_frame(w, mug, "handle")[:3, 0], peg_axis(w, hook)[1])

@@ -167,11 +167,10 @@ class PredictFlow(StepBehaviour):
     def predict(self, seed_offset: int = 0) -> Status:
         ctx = self.ctx
         rng = np.random.default_rng(ctx.seed + 1000 * self.step + seed_offset)
-        nt = self.nq * 3 // 4
         target: Region = self.get("target_region")
         tool_region: Region | None = self.get("tool_region")
         tool_pts = tool_region.points if (tool_region is not None and SKILLS[self.op].kind == "o2o") \
-            else ctx.robot.gripper_points(nt)
+            else ctx.robot.gripper_points(self.nq * 3 // 4)
         if tool_region is not None:  # the whole held object as stored at grasp time, blade included
             model_pts = held_model_points(self.get("/held_model"), tool_region.object_id, ctx.robot.tcp())
             tool_pts = tool_pts if model_pts is None else model_pts
@@ -190,7 +189,7 @@ class PredictFlow(StepBehaviour):
 
             q.context.update(tool_points=tool_pts, target_points=hook_points(ctx.memory, target.object_id, target.points))
         flow = ctx.flow.predict(q, seed=ctx.seed + 7 * self.step + seed_offset)
-        rows = _moving_rows(self.op, nt, len(gq))
+        rows = _moving_rows(self.op, len(tq), len(gq))
         self.put("flow", flow)
         self.put("flow_rows", rows)
         self.put("T_ee0", ctx.robot.tcp())

@@ -17,14 +17,14 @@ def run_with_hook(scenario: str, flow: str, seed: int, on_tick: Callable[[Any, i
     """The scenario's canonical plan, run with `policy` and `flow`; `on_tick(world, tick)` is
     called every control tick (it may read simulator state: a measurement, never the policy's input).
     `params` {op: {name: value}} overrides those step parameters of every step of that op."""
+    from dataclasses import replace
+
     import torch
 
     torch.set_num_threads(1)
     from agent.plan import canonicalize
     from runtime.executor import RunOptions, run_steps
     from runtime.scenario import load_scenario
-
-    from dataclasses import replace
 
     scn = load_scenario(scenario)
     steps = [replace(st, params={**st.params, **(params or {}).get(st.op, {})}) for st in canonicalize(scn.steps, scn.objects)]

@@ -84,22 +84,63 @@ def validate_step(raw: Any, i: int, objects: Sequence[ObjectSpec], key: str = "s
     params = raw.get("params") or {}
     if not isinstance(params, dict):
         raise PlanError(f"{where}.params", "must be a mapping of parameter names to values.")
-    clean: dict[str, Any] = {}
-    for name, value in params.items():
-        p = spec.param(str(name))
-        if p is None:
-            names = ", ".join(q.name for q in spec.params) or "none"
-            raise PlanError(f"{where}.params.{name}", f"is not a parameter of `{op}`.", f"Parameters: {names}.")
-        if p.type is float:
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise PlanError(f"{where}.params.{name}", f"must be a finite number, got {value!r}.")
-            value = float(value)
-            if (p.low is not None and value < p.low) or (p.high is not None and value > p.high):
-                raise PlanError(f"{where}.params.{name}", f"must be in [{p.low}, {p.high}], got {value}.")
-        elif p.choices is not None and value not in p.choices:
-            raise PlanError(f"{where}.params.{name}", f"must be one of {', '.join(p.choices)}, got {value!r}.")
-        clean[p.name] = value
+    clean = dict(_checked_param(op, str(name), value, f"{where}.params.{name}") for name, value in params.items())
     return Step(op=op, target=target, tool=tool if spec.needs_tool else None, region=region, params=clean)
+
+
+def _checked_param(op: str, name: str, value: Any, key: str) -> tuple[str, Any]:
+    """One step parameter checked against `op`'s registry entry → (name, value), or PlanError at `key`."""
+    spec = SKILLS[op]
+    p = spec.param(name)
+    if p is None:
+        names = ", ".join(q.name for q in spec.params) or "none"
+        raise PlanError(key, f"is not a parameter of `{op}`.", f"Parameters: {names}.")
+    if p.type is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise PlanError(key, f"must be a finite number, got {value!r}.")
+        value = float(value)
+        if (p.low is not None and value < p.low) or (p.high is not None and value > p.high):
+            raise PlanError(key, f"must be in [{p.low}, {p.high}], got {value}.")
+    elif p.choices is not None and value not in p.choices:
+        raise PlanError(key, f"must be one of {', '.join(p.choices)}, got {value!r}.")
+    return p.name, value
+
+
+def parse_param_overrides(texts: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """`--param OP.NAME=VALUE` texts → {op: {name: value}}, each checked as a plan's step parameter is."""
+    out: dict[str, dict[str, Any]] = {}
+    for text in texts:
+        key, sep, raw = text.partition("=")
+        op_raw, dot, name = key.strip().partition(".")
+        where = f"--param {text}"
+        if not (sep and dot and op_raw and name):
+            raise PlanError(where, "must be OP.NAME=VALUE.", "For example: --param cut.aim=flow.")
+        op = canonical_op(op_raw)
+        if op is None:
+            raise PlanError(where, f"`{op_raw}` is not a known operation.", f"Write one of: {', '.join(OPS)}.")
+        value: Any = raw.strip()
+        p = SKILLS[op].param(name)
+        if p is not None and p.type is float:
+            try:
+                value = float(value)
+            except ValueError:
+                pass  # reported as not a number below
+        name, value = _checked_param(op, name, value, where)
+        out.setdefault(op, {})[name] = value
+    return out
+
+
+def format_param_overrides(overrides: dict[str, dict[str, Any]]) -> list[str]:
+    """The inverse of `parse_param_overrides`: ['cut.aim=flow', …], sorted."""
+    return sorted(f"{op}.{name}={value:g}" if isinstance(value, float) else f"{op}.{name}={value}"
+                  for op, ps in overrides.items() for name, value in ps.items())
+
+
+def with_params(steps: Sequence[Step], overrides: dict[str, dict[str, Any]]) -> list[Step]:
+    """Every step of an op in `overrides` with those parameters set (a run's `--param`)."""
+    from dataclasses import replace
+
+    return [replace(s, params={**s.params, **overrides[s.op]}) if s.op in overrides else s for s in steps]
 
 
 def validate_steps(raw: Any, objects: Sequence[ObjectSpec], key: str = "steps") -> list[Step]:

@@ -69,6 +69,25 @@ def _common(p: argparse.ArgumentParser, planner_help: str) -> None:
     p.add_argument("--renderer", default=RUN_DEFAULTS["renderer"], choices=("auto", "egl", "tiny"), help="camera renderer")
     p.add_argument("--rerun", metavar="OUT.rrd", default=None, help="write a Rerun recording")
     p.add_argument("--json", metavar="OUT.json", default=None, help="write the result JSON")
+    _param_arg(p)
+
+
+PARAM_HELP = ("set a step parameter on every step of that op, e.g. --param cut.aim=flow (the flow's own aim) "
+              "or --param hang_on.heading=flow; repeatable (docs/skills.md lists each op's parameters)")
+
+
+def _param_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--param", action="append", default=[], metavar="OP.NAME=VALUE", help=PARAM_HELP)
+
+
+def _params(texts: list[str]) -> dict[str, dict[str, Any]]:
+    """--param texts → {op: {name: value}}; a bad one is BadInput naming it and the fix."""
+    from agent.plan import PlanError, parse_param_overrides
+
+    try:
+        return parse_param_overrides(texts)
+    except PlanError as e:
+        raise BadInput(str(e)) from None
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -103,9 +122,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--embodiment", default=RUN_DEFAULTS["embodiment"], choices=EMBODIMENTS,
                    help="scripted policy: franka (default) or hand (floating two-finger hand)")
     p.add_argument("--planner", default=None, help=planner_help)
+    _param_arg(p)
     p.add_argument("--also", action="append", default=[], metavar="KEY=VALUE[,KEY=VALUE]",
                    help="add a comparison column with these options changed (keys: policy, grounder, flow, "
-                        "embodiment), e.g. --also flow=keypoint --also policy=scripted; repeatable")
+                        "embodiment, param), e.g. --also flow=keypoint --also policy=scripted "
+                        "--also param=cut.aim=flow,param=hang_on.aim=flow; repeatable")
     p.add_argument("--json", metavar="OUT.json", default=None)
     p = sub.add_parser("trace", help="draw a Rerun recording's behaviour-tree timeline as a PNG")
     p.add_argument("rrd")
@@ -223,7 +244,7 @@ def cmd_run(args: argparse.Namespace, instruction: str | None = None) -> int:
         print(json.dumps(plan_to_dict(steps, instruction)))
     opts = RunOptions(seed=scn.seed, policy=args.policy, grounder=args.grounder, flow=args.flow,
                       rerun=args.rerun, renderer=args.renderer, show_tree=instruction is not None,
-                      announce=True, embodiment=args.embodiment)
+                      announce=True, embodiment=args.embodiment, params=_params(args.param))
     r = run_steps(scn, steps, opts)
     _write_json(args.json, r)
     _print_result(r)
@@ -249,13 +270,17 @@ def cmd_regress(args: argparse.Namespace) -> int:
         raise BadInput("--seeds and --jobs must be ≥ 1.")
     if args.first_seed < 0:
         raise BadInput(f"--first-seed must be ≥ 0, got {args.first_seed}.")
-    base = {"policy": args.policy, "grounder": args.grounder, "flow": args.flow, "embodiment": args.embodiment}
+    from agent.plan import format_param_overrides
+
+    base = {"policy": args.policy, "grounder": args.grounder, "flow": args.flow, "embodiment": args.embodiment,
+            "param": ",".join(format_param_overrides(_params(args.param)))}
     try:
         configs = [base] + [parse_variant(v, base) for v in args.also]
     except ValueError as e:
         raise BadInput(str(e)) from None
     for cfg in configs[1:]:
         _check_names(argparse.Namespace(**{**vars(args), **cfg}))
+        cfg["param"] = ",".join(format_param_overrides(_params(cfg["param"].split(",") if cfg["param"] else [])))
     files = collect(args.paths)
     if not files:
         raise BadInput(f"no scenario files (*.yaml) under {' '.join(args.paths)}.")

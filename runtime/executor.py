@@ -15,7 +15,7 @@ import signal
 import sys
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable
 
 import py_trees
@@ -39,6 +39,8 @@ class RunOptions:
     announce: bool = False  # one stderr line when ticking starts (the CLI sets it)
     # Called after every tick with (world, tick): recorders, fault injection. Privileged.
     on_tick: Callable[[Any, int], None] | None = None
+    # {op: {name: value}}: set on every step of that op (`--param OP.NAME=VALUE`, checked by the CLI)
+    params: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not 1.0 <= self.tick_hz <= 240.0:
@@ -107,6 +109,10 @@ def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, A
     from skills.context import SimTimeout, SkillContext
 
     build_tree = get_policy(opts.policy)
+    if opts.params:
+        from agent.plan import with_params
+
+        steps = with_params(steps, opts.params)
     wall0 = time.perf_counter()
     world_scn = apply_randomization(scn, opts.seed)
     py_trees.blackboard.Blackboard.clear()
@@ -122,6 +128,10 @@ def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, A
                               "plan": {"steps": [s.to_dict() for s in steps]}, "steps": [],
                               "predicates": [], "sim_time_s": 0.0, "wall_time_s": 0.0,
                               "options": {"policy": opts.policy, "grounder": opts.grounder, "flow": opts.flow}}
+    if opts.params:
+        from agent.plan import format_param_overrides
+
+        result["options"]["params"] = format_param_overrides(opts.params)
     plan = build_tree(ctx, steps, world, embodiment=opts.embodiment)
     root = SimTimeout("task", plan, scn.time_s, clock=lambda: world.sim_time)
     nodes = _step_nodes(root)

@@ -14,7 +14,7 @@ from tqdm import tqdm
 
 from runtime.spec import RUN_DEFAULTS
 
-CONFIG_KEYS = ("policy", "grounder", "flow", "embodiment")
+CONFIG_KEYS = ("policy", "grounder", "flow", "embodiment", "param")  # param: "op.name=value,…" ("" none)
 
 
 def collect(paths: Sequence[str]) -> list[Path]:
@@ -35,12 +35,17 @@ def collect(paths: Sequence[str]) -> list[Path]:
 
 
 def parse_variant(text: str, base: dict[str, str]) -> dict[str, str]:
-    """`flow=keypoint,policy=scripted` → the base options with those keys replaced."""
+    """`flow=keypoint,policy=scripted` → the base options with those keys replaced; each
+    `param=op.name=value` is added to the base's step parameters (the same op.name replaced)."""
     out, last = dict(base), None
     for part in text.split(","):
         key, sep, value = part.partition("=")
         key = key.strip()
-        if sep and key in CONFIG_KEYS and value.strip():
+        if sep and key == "param" and value.strip():
+            name = value.strip().partition("=")[0]
+            kept = [q for q in out.get("param", "").split(",") if q and q.partition("=")[0] != name]
+            out["param"], last = ",".join(kept + [value.strip()]), key
+        elif sep and key in CONFIG_KEYS and value.strip():
             out[key], last = value.strip(), key
         elif last == "flow" and sep:  # a flow option: flow=diffusion:a=1,b=2
             out["flow"] += f",{part.strip()}"
@@ -53,7 +58,7 @@ def parse_variant(text: str, base: dict[str, str]) -> dict[str, str]:
 def label(cfg: dict[str, str], base: dict[str, str] | None = None) -> str:
     """Short column name: the keys that differ from `base` (all of them for the base itself)."""
     if base is None:
-        keys = ["policy", "flow"]
+        keys = ["policy", "flow"] + (["param"] if cfg.get("param") else [])
     else:
         keys = [k for k in CONFIG_KEYS if cfg[k] != base[k]] or list(CONFIG_KEYS)
     return " ".join(f"{k}={_flow_label(cfg[k]) if k == 'flow' else cfg[k]}" for k in keys)
@@ -74,9 +79,12 @@ def _flow_label(spec: str) -> str:
 def _one(job: tuple) -> dict[str, Any]:
     from runtime.executor import RunOptions, run_steps
 
-    scn, steps, seed, policy, grounder, flow, embodiment = job
+    from agent.plan import parse_param_overrides
+
+    scn, steps, seed, policy, grounder, flow, embodiment, param = job
     return run_steps(scn, steps, RunOptions(seed=seed, policy=policy, grounder=grounder, flow=flow,
-                                            embodiment=embodiment))
+                                            embodiment=embodiment,
+                                            params=parse_param_overrides(param.split(",") if param else [])))
 
 
 def _summarise(results: list[dict[str, Any]], cfg: dict[str, Any], seeds: int, first_seed: int = 0) -> dict[str, Any]:
@@ -99,7 +107,8 @@ def compare(scns: list, seeds: int, jobs: int, configs: list[dict[str, str]], pl
         for scn in scns:
             steps = resolve(scn, planner)
             for s in range(first_seed, first_seed + seeds):
-                work.append((scn, steps, s, cfg["policy"], cfg["grounder"], cfg["flow"], cfg["embodiment"]))
+                work.append((scn, steps, s, cfg["policy"], cfg["grounder"], cfg["flow"], cfg["embodiment"],
+                             cfg.get("param", "")))
                 owner.append(ci)
     if jobs > 1:
         with mp.get_context("spawn").Pool(jobs) as pool:
@@ -112,7 +121,7 @@ def compare(scns: list, seeds: int, jobs: int, configs: list[dict[str, str]], pl
 
 def regress(scns: list, seeds: int, jobs: int, policy: str, grounder: str, flow: str,
             planner: str | None, resolve: Callable, embodiment: str = RUN_DEFAULTS["embodiment"]) -> dict[str, Any]:
-    cfg = {"policy": policy, "grounder": grounder, "flow": flow, "embodiment": embodiment}
+    cfg = {"policy": policy, "grounder": grounder, "flow": flow, "embodiment": embodiment, "param": ""}
     return compare(scns, seeds, jobs, [cfg], planner, resolve)[0]
 
 
@@ -135,6 +144,8 @@ def format_table(report: dict[str, Any]) -> str:
     head = f"policy={o['policy']} grounder={o['grounder']} flow={o['flow']} seeds={_seed_range(o)}"
     if o.get("embodiment", RUN_DEFAULTS["embodiment"]) != RUN_DEFAULTS["embodiment"]:
         head += f" embodiment={o['embodiment']}"
+    if o.get("param"):
+        head += f" param={o['param']}"
     rows = [head, f"{'scenario':<32} {'success':>9} {'recovered':>10}", "-" * 53]
     for name, s in report["summary"].items():
         rec = f"{s['recovered']}/{s['recovery_tried']}" if s["recovery_tried"] else "-"
@@ -147,8 +158,8 @@ def format_table(report: dict[str, Any]) -> str:
 
 def format_comparison(reports: list[dict[str, Any]]) -> str:
     """Side-by-side success table; `recovered` = runs saved by a recovery / runs that tried one."""
-    base = {k: reports[0]["options"][k] for k in CONFIG_KEYS}
-    cols = [label(base)] + [label({k: r["options"][k] for k in CONFIG_KEYS}, base) for r in reports[1:]]
+    base = {k: reports[0]["options"].get(k, "") for k in CONFIG_KEYS}
+    cols = [label(base)] + [label({k: r["options"].get(k, "") for k in CONFIG_KEYS}, base) for r in reports[1:]]
     w = max(12, *(len(c) for c in cols)) + 2
     o = reports[0]["options"]
     rows = [f"grounder={o['grounder']} seeds={_seed_range(o)}  (cells: success/runs; [recovered/tried])",

@@ -17,7 +17,7 @@ from scipy.spatial.transform import Rotation
 
 from flow.base import SCENE_RADIUS_M, FlowQuery
 from grounding.base import GroundingError, Region
-from skills.constraints import Constraint
+from skills.constraints import Constraint, constrained
 from skills.context import SkillContext
 from skills.kabsch import flow_to_transforms
 from skills.registry import SKILLS
@@ -298,7 +298,10 @@ class ExecuteFlow(StepBehaviour):
         Ts = flow_to_transforms(flow, rows, rotation_snr=snr)  # (T, 4, 4) world-frame motion
         self.waypoints = [Ts[t] @ T0 for t in range(1, len(Ts))]  # T_world_ee per frame
         if self.constrain is not None:
-            self.waypoints = self.constrain(self.waypoints, T0)
+            self.waypoints, dropped = constrained(self.constrain, self.waypoints, T0, self.ctx.robot.reachable_chain)
+            if dropped:
+                self.ctx.event(self.step, f"{type(self.constrain).__name__} out of the arm's reach: "
+                                          "this prediction's waypoints as the flow gave them")
         self.i = -1
         self._free_yaw()
         steps = " → ".join("(" + ", ".join(f"{v * 100:+.1f}" for v in W[:3, 3] - T0[:3, 3]) + ")"

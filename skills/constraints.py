@@ -16,6 +16,17 @@ from skills.poses import rotated_about
 Constraint = Callable[[list[np.ndarray], np.ndarray], list[np.ndarray]]
 
 
+def constrained(constrain: Constraint, waypoints: list[np.ndarray], T0: np.ndarray,
+                reachable: Callable[[list[np.ndarray]], bool]) -> tuple[list[np.ndarray], bool]:
+    """`constrain`'s waypoints → (waypoints, dropped): a relaxable constraint (an aim, a heading) whose
+    waypoints the arm cannot follow, where it can follow the flow's own, is dropped for this prediction;
+    a mechanism's (a door's arc, a drawer's plane) is kept — the held hand cannot leave it."""
+    out = constrain(waypoints, T0)
+    if getattr(constrain, "relaxable", False) and not reachable(out) and reachable(waypoints):
+        return waypoints, True
+    return out, False
+
+
 def slide_in_plane(waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
     """Planar motion (a held drawer, a pushed object sliding on the table): each T_world_ee keeps T0's
     height and orientation and only the predicted horizontal motion (the demonstrations' let-go-and-lift
@@ -72,6 +83,7 @@ class RingAlongPeg:
     the peg its heading. Both from the camera: `read_mug(T_world_ee)` → the held mug's points (N, 3)
     with the hand at that pose (the grasp-time model), `read_peg()` → the hook's points (M, 3); either
     None: the waypoints are kept."""
+    relaxable = True  # ExecuteFlow drops it for a prediction the arm cannot follow
 
     read_mug: Callable[[np.ndarray], np.ndarray | None]
     read_peg: Callable[[], np.ndarray | None]
@@ -100,4 +112,116 @@ class RingAlongPeg:
             yaw = float(np.clip(turn_to_peg(d / np.linalg.norm(d), P.direction), -self.max_turn_rad,
                                 self.max_turn_rad))
             out.append(rotated_about(W, Z_UP, yaw * (k + 1) / n, hole))
+        return out
+
+
+@dataclass(frozen=True)
+class RingOntoPeg:
+    """hang_on: near the peg, the ring's hole is held on the line it slides along. A waypoint whose hole
+    (with the hand there) is in the capture zone — between the post and `reach_m` beyond the tip, within
+    `capture_m` of the peg's axis across and of the threading height — is shifted so the hole lies on
+    the peg's axis horizontally and, until it is past the tip's stopper, at threading height (past it:
+    between its rest and threading height); ramped over the prediction, at most `max_shift_m`. The
+    flow decides how far along the peg the ring goes and when; the peg where across it. Camera only,
+    as `RingAlongPeg` (compose after it: its turn keeps the hole where it is)."""
+    relaxable = True  # ExecuteFlow drops it for a prediction the arm cannot follow
+
+    read_mug: Callable[[np.ndarray], np.ndarray | None]
+    read_peg: Callable[[], np.ndarray | None]
+    reach_m: float = 0.06
+    capture_m: float = 0.04
+    max_shift_m: float = 0.03  # per prediction
+
+    def __call__(self, waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
+        from skills.hang_geometry import STOPPER_CLEAR_M, along_peg, mug_handle, peg_geometry, rest_point, threading_height
+
+        mug, hook = self.read_mug(T0), self.read_peg()
+        if mug is None or hook is None or not waypoints:
+            return waypoints
+        try:
+            H, P = mug_handle(mug), peg_geometry(hook)
+        except ValueError:
+            return waypoints
+        L = float(np.linalg.norm(P.tip - P.root))
+        z_in, z_rest = threading_height(P), float(rest_point(H, P)[2])
+        out, n = [], len(waypoints)
+        for k, W in enumerate(waypoints):
+            M = W @ np.linalg.inv(T0)  # T0 → W, world frame
+            hole = M[:3, :3] @ H.hole + M[:3, 3]
+            s, lat = along_peg(hole, P)
+            if not -L < s < self.reach_m or lat > self.capture_m or abs(hole[2] - z_in) > self.capture_m:
+                out.append(W)
+                continue
+            goal = P.tip + P.direction * s  # on the peg's axis line, as far along as the flow took it
+            goal[2] = z_in if s > -STOPPER_CLEAR_M else float(np.clip(hole[2], z_rest, z_in))
+            d = goal - hole
+            d *= min(1.0, self.max_shift_m / max(float(np.linalg.norm(d)), 1e-9)) * (k + 1) / n
+            V = W.copy()
+            V[:3, 3] += d
+            out.append(V)
+        return out
+
+
+@dataclass(frozen=True)
+class Chain:
+    """Constraints applied in order, each to the waypoints the one before allowed."""
+
+    parts: tuple[Constraint, ...]
+
+    @property
+    def relaxable(self) -> bool:
+        return all(getattr(c, "relaxable", False) for c in self.parts)
+
+    def __call__(self, waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
+        for c in self.parts:
+            waypoints = c(waypoints, T0)
+        return waypoints
+
+
+@dataclass(frozen=True)
+class BladeThroughTarget:
+    """cut: the blade comes down through the seen fruit's centre. Each waypoint is shifted horizontally
+    across the blade (along its plane's normal) by the seen centre's offset from the blade's plane with
+    the hand there, and along the blade only as far as keeps that centre within `span` (fractions of
+    the seen blade from its heel: the handle does not come down on the fruit, the tip is not cut with);
+    ramped over the prediction's waypoints, at most `max_shift_m`. The flow decides the stroke (where
+    along the blade within the span, how deep, when it stops), the fruit where across it the blade
+    comes down. Both from the camera: `read_knife(T_world_ee)` → the held knife's points (N, 3) with the
+    hand at that pose (the grasp-time model), `read_target()` → the fruit's points (M, 3) at the step's
+    start; either None: the waypoints are kept."""
+    relaxable = True  # ExecuteFlow drops it for a prediction the arm cannot follow
+
+    read_knife: Callable[[np.ndarray], np.ndarray | None]
+    read_target: Callable[[], np.ndarray | None]
+    span: tuple[float, float] = (0.3, 0.8)
+    max_shift_m: float = 0.05  # per prediction, either way
+
+    def __call__(self, waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
+        from flow.keypoint import footprint, knife_parts
+
+        knife, fruit = self.read_knife(T0), self.read_target()
+        if knife is None or fruit is None or not waypoints or len(knife) < 10 or len(fruit) < 5:
+            return waypoints
+        u0, hc, blade = knife_parts(knife)  # u0 (3,): the blade's horizontal axis, world frame at T0
+        if blade.sum() < 3:  # no blade seen: nothing to aim with
+            return waypoints
+        bs = (knife[blade, :2] - hc[:2]) @ u0[:2]  # the seen blade along its axis, from the handle's middle
+        heel0 = np.array([*(hc[:2] + u0[:2] * bs.min()), 0.0])
+        length = float(np.ptp(bs))
+        p0 = knife[blade].mean(0)  # a point of the blade's plane
+        centre = footprint(fruit)[0]  # (2,) xy, as the keypoint flow aims
+        out, n = [], len(waypoints)
+        for k, W in enumerate(waypoints):
+            M = W @ np.linalg.inv(T0)  # T0 → W, world frame
+            u = (M[:3, :3] @ u0)[:2]
+            u /= max(float(np.linalg.norm(u)), 1e-9)
+            nk = np.array([-u[1], u[0]])  # the blade plane's horizontal normal
+            across = float((centre - (M[:3, :3] @ p0 + M[:3, 3])[:2]) @ nk)
+            a = float((centre - (M[:3, :3] @ heel0 + M[:3, 3])[:2]) @ u)  # the centre along the blade
+            along = a - float(np.clip(a, self.span[0] * length, self.span[1] * length))
+            d = across * nk + along * u
+            d *= min(1.0, self.max_shift_m / max(float(np.linalg.norm(d)), 1e-9)) * (k + 1) / n
+            V = W.copy()
+            V[:2, 3] += d
+            out.append(V)
         return out

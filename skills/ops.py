@@ -14,7 +14,7 @@ import py_trees
 from grounding.base import GroundingError
 from runtime.spec import Step
 from skills.behaviours import ExecuteFlow, Ground, PredictFlow, Survey, VerifyFlow
-from skills.constraints import DoorArc, RingAlongPeg, slide_in_plane
+from skills.constraints import BladeThroughTarget, Chain, Constraint, DoorArc, RingAlongPeg, RingOntoPeg, slide_in_plane
 from skills.grasp_behaviours import ExecuteGrasp, GraspLost, PlanGrasp
 from skills.contact import PreContact
 from skills.context import SkillContext
@@ -236,12 +236,28 @@ class _Retreat(py_trees.behaviour.Behaviour):
         return py_trees.common.Status.RUNNING
 
 
-def _ring_along_peg(ctx: SkillContext, step: Step, state: dict) -> RingAlongPeg:
-    """hang_on's heading: the held mug (grasp-time model at the hand) against the hook seen at the step's start."""
+def _ring_constraint(ctx: SkillContext, step: Step, state: dict) -> Constraint | None:
+    """hang_on's heading (`heading: peg`) and aim (`aim: peg`): the held mug (grasp-time model at the hand)
+    against the hook seen at the step's start; None when both are the flow's."""
     from skills.behaviours import held_model_points
 
-    return RingAlongPeg(lambda T: held_model_points(ctx.read("/held_model"), step.tool, T),
-                        lambda: state.get("target_points"))
+    def mug(T: np.ndarray) -> np.ndarray | None:
+        return held_model_points(ctx.read("/held_model"), step.tool, T)
+
+    def hook() -> np.ndarray | None:
+        return state.get("target_points")
+
+    parts = ([RingAlongPeg(mug, hook)] if step.params.get("heading") != "flow" else []) + \
+            ([RingOntoPeg(mug, hook)] if step.params.get("aim") != "flow" else [])
+    return None if not parts else parts[0] if len(parts) == 1 else Chain(tuple(parts))
+
+
+def _blade_through_target(ctx: SkillContext, step: Step, state: dict) -> BladeThroughTarget:
+    """cut's aim: the held knife (grasp-time model at the hand) against the fruit seen at the step's start."""
+    from skills.behaviours import held_model_points
+
+    return BladeThroughTarget(lambda T: held_model_points(ctx.read("/held_model"), step.tool, T),
+                              lambda: state.get("target_points"))
 
 
 def _generic_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Behaviour:
@@ -265,7 +281,8 @@ def _generic_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.B
 
     constrain = slide_in_plane if planar else \
         DoorArc(lambda: ctx.read(f"/step{i}/door"), MAX_TURN_RAD) if hinged else \
-        _ring_along_peg(ctx, step, state) if step.op == "hang_on" and step.params.get("heading") != "flow" else None
+        _ring_constraint(ctx, step, state) if step.op == "hang_on" else \
+        _blade_through_target(ctx, step, state) if step.op == "cut" and step.params.get("aim") != "flow" else None
     children = [*grounds, _Record(ctx, i, step, state), *pre, predict, VerifyFlow(ctx, i, step.op, predict),
                 ExecuteFlow(ctx, i, step.op, predict, regrounds, _post_condition(step.op, ctx, step, state),
                             constrain=constrain, state=state)]

@@ -58,6 +58,7 @@ class _Record(py_trees.behaviour.Behaviour):
         if self.step.op == "cut":  # the support plane under the fruit: how deep "through" is
             obs = bb.get(f"/step{self.i}/obs") if bb.exists(f"/step{self.i}/obs") else None
             self.state["support_z"] = None if obs is None else _support_z(obs, tgt.centroid[:2])
+            self.state["target_points"] = tgt.points  # the fruit as first seen: the blade's aim
         if self.step.op == "hang_on":  # the hook's whole region: the peg for the post-condition
             from skills.hang_geometry import hook_points
 

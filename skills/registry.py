@@ -126,9 +126,16 @@ for _spec in (
               holds="tool", releases=True, aliases=("hang-on", "hang"),
               params=(_P("heading", str, "peg", choices=("peg", "flow"),
                          help="the held mug's heading: turned so its handle ring's hole lies along the peg "
-                              "(perceived), or the flow's own rotation"),),
+                              "(perceived), or the flow's own rotation"),
+                      _P("aim", str, "peg", choices=("peg", "flow"),
+                         help="near the peg, the ring's hole held on the peg's line (across and in height; "
+                              "the flow decides how far along), or where the flow puts it")),
               description="hang the held tool on the target hook's peg"),
     SkillSpec("cut", "o2o", ("fruit",), tool_types=("knife",), holds="tool",
+              params=(_P("aim", str, "target", choices=("target", "flow"),
+                         help="where the blade comes down: through the seen target's centre (the flow's "
+                              "stroke shifted across the blade, and along it into 30-80 % of the blade), "
+                              "or where the flow puts it"),),
               description="cut the target with the held blade in a downward stroke"),
 ):
     register_skill(_spec)

@@ -178,3 +178,28 @@ def test_a_pours_small_noisy_turn_is_kept(op, turns):
     ex._load()
     turn = np.degrees(Rotation.from_matrix(ex.waypoints[-1][:3, :3]).magnitude())
     assert (turn > 4.0) if turns else (turn == pytest.approx(0.0, abs=1e-6))
+
+
+@pytest.mark.parametrize("relaxable", [True, False])
+def test_an_aim_the_arm_cannot_follow_is_dropped_a_mechanisms_is_not(relaxable):
+    """A relaxable constraint (an aim, a heading) whose waypoints are out of reach gives the flow's own
+    for that prediction; a mechanism's (a door's arc, a drawer's plane) is kept: the hand cannot leave it."""
+    class Sideways:  # shifts every waypoint 2 m to the side: beyond any arm's reach
+        def __init__(self):
+            self.relaxable = relaxable
+
+        def __call__(self, waypoints, T0):
+            out = [W.copy() for W in waypoints]
+            for W in out:
+                W[1, 3] += 2.0
+            return out
+
+    class ShortArm(YawLimitedRobot):
+        def reachable_chain(self, Ts):
+            return all(abs(T[1, 3]) < 1.0 for T in Ts)
+
+    ex = _execute(ShortArm(0.0))
+    ex.constrain = Sideways()
+    ex._load()
+    ys = [round(float(W[1, 3]), 3) for W in ex.waypoints]
+    assert ys == ([0.0] * 3 if relaxable else [2.0] * 3)

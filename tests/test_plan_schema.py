@@ -64,3 +64,26 @@ def test_plan_to_dict():
     steps = validate_steps([{"op": "press", "target": "button"}], OBJS)
     assert plan_to_dict(steps, "press it") == {"instruction": "press it",
                                                "steps": [{"op": "press", "target": "button"}]}
+
+
+def test_param_overrides_are_checked_like_a_plans_step_parameters():
+    """`--param OP.NAME=VALUE` (run, do, regress, and `--also param=…`): set on every step of that op."""
+    from agent.plan import format_param_overrides, parse_param_overrides, with_params
+    from runtime.regress import parse_variant
+    from runtime.spec import Step
+
+    over = parse_param_overrides(["cut.aim=flow", "hang-on.heading=flow", "pickup.height_m=0.2"])
+    assert over == {"cut": {"aim": "flow"}, "hang_on": {"heading": "flow"}, "pickup": {"height_m": 0.2}}
+    assert format_param_overrides(over) == ["cut.aim=flow", "hang_on.heading=flow", "pickup.height_m=0.2"]
+    steps = with_params([Step("grasp", "knife"), Step("cut", "apple", "knife")], over)
+    assert steps[0].params == {} and steps[1].params == {"aim": "flow"}
+    for bad, says in (("cut.aim=sideways", "one of target, flow"), ("cut.depth=1", "not a parameter of `cut`"),
+                      ("slice.aim=flow", "not a known operation"), ("cut=flow", "OP.NAME=VALUE"),
+                      ("pickup.height_m=high", "finite number"), ("pickup.height_m=9", r"in \[0.03, 0.4\]")):
+        with pytest.raises(PlanError, match=says) as e:
+            parse_param_overrides([bad])
+        assert e.value.key == f"--param {bad}"
+    base = {"policy": "affordance", "grounder": "rgbd", "flow": "diffusion", "embodiment": "franka",
+            "param": "cut.aim=flow"}
+    v = parse_variant("param=cut.aim=target,param=hang_on.aim=flow,flow=keypoint", base)
+    assert v["param"] == "cut.aim=target,hang_on.aim=flow" and v["flow"] == "keypoint"

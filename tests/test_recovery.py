@@ -183,17 +183,3 @@ def test_a_finished_motion_reset_by_the_selector_does_not_stop_the_recovery():
     running.tick_once()
     running.stop(Status.INVALID)
     assert robot.holds == 1
-
-
-@pytest.mark.parametrize("params, aligned", [({}, True), ({"heading": "flow"}, False)])
-def test_hang_on_turns_the_ring_along_the_peg_unless_asked_for_the_flows_heading(params, aligned):
-    from skills.behaviours import ExecuteFlow
-    from skills.constraints import RingAlongPeg
-
-    ctx = _ctx()
-    ctx.objects.update({"mug": ObjectSpec("mug", "mug", (0.45, -0.15, 0), (1, 1, 1), "white"),
-                        "hook": ObjectSpec("hook", "hook", (0.68, 0.12, 0), (0.5, 0.5, 0.5), "gray")})
-    root = build_tree(ctx, [Step("grasp", "mug"), Step("hang_on", "hook", "mug", params=params)])
-    execute = [n for n in root.iterate() if isinstance(n, ExecuteFlow)]
-    assert len(execute) == 2  # the step and its regrasp retry
-    assert all(isinstance(e.constrain, RingAlongPeg) is aligned for e in execute)

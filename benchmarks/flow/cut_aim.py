@@ -10,7 +10,8 @@ measurement only; the policy under test never sees it):
 Per run: the signed distance of the fruit's centre from the blade plane (the blade link's y axis) at
 the blade's deepest point inside the fruit's span, in cm (the simulator splits the fruit when it is
 within 0.6 × the fruit's half width with the edge through 75 % of its height), the deepest edge
-depth reached (fraction of the fruit's height) and whether the run succeeded.
+depth reached (fraction of the fruit's height), where along the blade the fruit's centre was then
+(fraction of the blade's length from its heel) and whether the run succeeded.
 """
 from __future__ import annotations
 
@@ -45,22 +46,24 @@ def _aim_hook(state: dict[str, Any]):
             depth = float(depth)
             near = abs(local[1]) < 2.0 * half_w  # the blade over the fruit, not passing far beside it
             if near and depth > state.get("depth", -np.inf):
-                state.update(depth=depth, offset_m=float(local[1]), half_w_m=float(half_w))
+                state.update(depth=depth, offset_m=float(local[1]), half_w_m=float(half_w),
+                             along=float(local[0]) / blade_len)
 
     return on_tick
 
 
-def run_one(job: tuple[str, str, int]) -> dict[str, Any]:
+def run_one(job: tuple[str, str, int, dict]) -> dict[str, Any]:
     from scenario_runs import run_with_hook
 
-    scenario, flow, seed = job
+    scenario, flow, seed, params = job
     state: dict[str, Any] = {}
-    r = run_with_hook(scenario, flow, seed, _aim_hook(state))
+    r = run_with_hook(scenario, flow, seed, _aim_hook(state), params=params)
     off = state.get("offset_m")
     return {"flow": flow, "seed": seed, "success": bool(r["success"]),
             "offset_cm": None if off is None else round(100 * off, 2),
             "half_width_cm": None if off is None else round(100 * state["half_w_m"], 2),
             "depth": None if off is None else round(state["depth"], 3),
+            "along": None if off is None else round(state["along"], 3),
             "failure": (r["failure"] or {}).get("reason")}
 
 
@@ -106,7 +109,7 @@ def plot(rows: list[dict[str, Any]], flows: list[str], path: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from scenario_runs import parser, report, run_all
+    from scenario_runs import parser, report, run_all, step_params
 
     ap = parser(__doc__.splitlines()[0], str(ROOT / "scenarios" / "cut_fruit.yaml"),
                 "draw every run's offset (one row per flow)")
@@ -114,7 +117,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.from_json:
         plot(json.loads(Path(args.from_json).read_text())["runs"], args.flow, args.png)
         return 0
-    jobs = [(args.scenario, f, s) for f in args.flow for s in range(args.first_seed, args.first_seed + args.seeds)]
+    params = step_params(args.param)
+    jobs = [(args.scenario, f, s, params) for f in args.flow for s in range(args.first_seed, args.first_seed + args.seeds)]
     rows = run_all(run_one, jobs, args.jobs, "cut aim")
     report(args, rows, summarise, lambda: plot(rows, args.flow, args.png))
     return 0

@@ -101,13 +101,13 @@ def _oracle_release(state: dict[str, Any]):
 def run_one(job: tuple) -> dict[str, Any]:
     from scenario_runs import run_with_hook
 
-    scenario, flow, seed, policy, oracle, heading = job
+    scenario, flow, seed, policy, oracle, params = job
     state: dict[str, Any] = {}
     if oracle:
         ops, orig, patched = _oracle_release(state)
         ops._post_condition = patched
     try:
-        r = run_with_hook(scenario, flow, seed, _ring_hook(state), policy, {"hang_on": {"heading": heading}})
+        r = run_with_hook(scenario, flow, seed, _ring_hook(state), policy, params)
     finally:
         if oracle:
             ops._post_condition = orig
@@ -159,7 +159,7 @@ def plot(rows: list[dict[str, Any]], flows: list[str], path: str, labels: list[s
 
 
 def main(argv: list[str] | None = None) -> int:
-    from scenario_runs import parser, report, run_all
+    from scenario_runs import parser, report, run_all, step_params
 
     ap = parser(__doc__.splitlines()[0], str(ROOT / "scenarios" / "hang_mug.yaml"),
                 "draw every run's closest approach (one panel per flow)")
@@ -176,7 +176,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.from_json:
         plot(json.loads(Path(args.from_json).read_text())["runs"], args.flow, args.png, labels)
         return 0
-    jobs = [(args.scenario, f, s, args.policy, args.oracle_release, args.heading) for f in args.flow
+    params = step_params(args.param)
+    params.setdefault("hang_on", {}).setdefault("heading", args.heading)
+    jobs = [(args.scenario, f, s, args.policy, args.oracle_release, params) for f in args.flow
             for s in range(args.first_seed, args.first_seed + args.seeds)]
     rows = run_all(run_one, jobs, args.jobs, "hang aim")
     report(args, rows, summarise, lambda: plot(rows, args.flow, args.png, labels))

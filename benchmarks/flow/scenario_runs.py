@@ -17,8 +17,6 @@ def run_with_hook(scenario: str, flow: str, seed: int, on_tick: Callable[[Any, i
     """The scenario's canonical plan, run with `policy` and `flow`; `on_tick(world, tick)` is
     called every control tick (it may read simulator state: a measurement, never the policy's input).
     `params` {op: {name: value}} overrides those step parameters of every step of that op."""
-    from dataclasses import replace
-
     import torch
 
     torch.set_num_threads(1)
@@ -27,8 +25,8 @@ def run_with_hook(scenario: str, flow: str, seed: int, on_tick: Callable[[Any, i
     from runtime.scenario import load_scenario
 
     scn = load_scenario(scenario)
-    steps = [replace(st, params={**st.params, **(params or {}).get(st.op, {})}) for st in canonicalize(scn.steps, scn.objects)]
-    return run_steps(scn, steps, RunOptions(seed=seed, flow=flow, policy=policy, on_tick=on_tick))
+    return run_steps(scn, canonicalize(scn.steps, scn.objects),
+                     RunOptions(seed=seed, flow=flow, policy=policy, on_tick=on_tick, params=params or {}))
 
 
 def run_all(fn: Callable[[tuple], dict[str, Any]], jobs: Sequence[tuple], n_jobs: int, desc: str) -> list[dict[str, Any]]:
@@ -54,7 +52,25 @@ def parser(description: str, scenario: str, png_help: str) -> argparse.ArgumentP
     ap.add_argument("--json", default=None)
     ap.add_argument("--png", default=None, help=png_help)
     ap.add_argument("--from-json", default=None, help="redraw --png from an earlier --json (runs nothing)")
+    ap.add_argument("--param", action="append", default=[], metavar="OP.NAME=VALUE",
+                    help="a step parameter for every step of that op, e.g. cut.aim=flow (repeatable)")
     return ap
+
+
+def step_params(specs: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """['cut.aim=flow', …] → {'cut': {'aim': 'flow'}}; a number-looking value is a float."""
+    out: dict[str, dict[str, Any]] = {}
+    for spec in specs:
+        key, sep, value = spec.partition("=")
+        op, dot, name = key.partition(".")
+        if not (sep and dot and op and name):
+            raise SystemExit(f"--param {spec!r}: expected OP.NAME=VALUE, e.g. cut.aim=flow")
+        try:
+            v: Any = float(value)
+        except ValueError:
+            v = value
+        out.setdefault(op, {})[name] = v
+    return out
 
 
 def report(args: Any, rows: list[dict[str, Any]], summarise: Callable[[list[dict[str, Any]]], dict[str, Any]],

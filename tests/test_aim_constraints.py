@@ -1,0 +1,127 @@
+"""The aim constraints on synthetic points: cut's blade through the seen fruit (`BladeThroughTarget`),
+hang_on's ring held on the peg's line (`RingOntoPeg`), and which constraints each subtree carries."""
+import numpy as np
+import pytest
+
+from runtime.spec import ObjectSpec, Step
+from skills.poses import frame
+from tests.test_grasp import _synthetic_hook, _synthetic_mug
+
+
+def _knife() -> np.ndarray:
+    """A knife along +x resting on its edge: a wide 10 cm handle (x 0.30–0.40) and a thin 12 cm blade (0.40–0.52)."""
+    rng = np.random.default_rng(1)
+    handle = np.c_[rng.uniform(0.30, 0.40, 300), rng.uniform(-0.01, 0.01, 300), rng.uniform(0.0, 0.02, 300)]
+    blade = np.c_[rng.uniform(0.40, 0.52, 300), rng.uniform(-0.001, 0.001, 300), rng.uniform(0.0, 0.04, 300)]
+    return np.concatenate([handle, blade])
+
+
+def _fruit(c: tuple[float, float]) -> np.ndarray:
+    rng = np.random.default_rng(2)
+    v = rng.normal(size=(400, 3))
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    return v * 0.04 + [c[0], c[1], 0.04]
+
+
+def _held(points: np.ndarray, T0: np.ndarray):
+    model = (T0[:3, :3].T @ (points - T0[:3, 3]).T).T  # the grasp-time model, TCP frame
+
+    def at(T: np.ndarray) -> np.ndarray:
+        return (T[:3, :3] @ model.T).T + T[:3, 3]
+
+    return at
+
+
+def test_blade_through_target_shifts_the_stroke_across_the_blade_onto_the_seen_centre():
+    from skills.constraints import BladeThroughTarget
+
+    T0 = frame([0.35, 0.0, 0.12], [0, 0, -1.0], [0, 1.0, 0])  # top-down over the handle, T_world_ee
+    at = _held(_knife() + [0, 0, 0.1], T0)
+    fruit = _fruit((0.47, 0.025))  # 2.5 cm beside the blade's plane (y 0), mid-blade
+    W = [T0.copy() for _ in range(3)]
+    for k, V in enumerate(W):
+        V[:3, 3] += [0.01 * (k + 1), 0.0, -0.03 * (k + 1)]  # the flow's stroke: along the blade and down
+    out = BladeThroughTarget(at, lambda: fruit)(W, T0)
+    for k, (V, Wk) in enumerate(zip(out, W)):
+        d = V[:3, 3] - Wk[:3, 3]
+        assert abs(d[0]) < 2e-4 and abs(d[2]) < 1e-9  # along the blade and down: the flow's
+        assert d[1] == pytest.approx(0.025 * (k + 1) / 3, abs=0.004)  # across: ramped onto the centre
+        assert np.allclose(V[:3, :3], Wk[:3, :3])  # no turn
+    capped = BladeThroughTarget(at, lambda: fruit, max_shift_m=0.01)(W, T0)[-1]
+    assert capped[1, 3] - W[-1][1, 3] == pytest.approx(0.01, abs=1e-4)
+    # the fruit under the heel (x 0.40 at the last waypoint's start): the knife is moved back until its
+    # centre is 30 % along the blade; mid-blade it is left where the flow put it (above)
+    heel = BladeThroughTarget(at, lambda: _fruit((0.40 + 0.03, 0.0)))(W, T0)
+    assert heel[-1][0, 3] - W[-1][0, 3] == pytest.approx(-(0.3 * 0.12 - 0.0), abs=0.006)
+    assert BladeThroughTarget(at, lambda: None)(W, T0) == W  # no fruit seen: the flow's waypoints
+    assert BladeThroughTarget(lambda T: None, lambda: fruit)(W, T0) == W  # no knife held
+
+
+def test_ring_onto_peg_holds_the_hole_on_the_pegs_line_and_leaves_how_far_along_to_the_flow():
+    from skills.constraints import RingOntoPeg
+    from skills.hang_geometry import along_peg, mug_handle, peg_geometry, threading_height
+
+    mug, hook = _synthetic_mug(90.0), _synthetic_hook(180.0)  # ring's hole axis along x, peg toward −x
+    P, H0 = peg_geometry(hook), mug_handle(mug)
+    T0 = frame([0.5, 0.0, 0.09], [0, 0, -1.0], [1.0, 0, 0])
+    at = _held(mug, T0)
+    # the hole 4 cm beyond the tip, 1.5 cm beside the peg and 1.5 cm low, moving toward the post
+    start = P.tip + P.direction * 0.04 + [0, 0.015, 0]
+    start[2] = threading_height(P) - 0.015
+    lift = start - H0.hole
+    W = [T0.copy() for _ in range(3)]
+    for k, V in enumerate(W):
+        V[:3, 3] += lift - P.direction * 0.015 * (k + 1)  # tip-relative 2.5, 1, −0.5 cm: short of the stopper
+    out = RingOntoPeg(at, lambda: hook)(W, T0)
+    for k, (V, Wk) in enumerate(zip(out, W)):
+        hole = mug_handle(at(V)).hole
+        s, lat = along_peg(hole, P)
+        s_flow, _ = along_peg(Wk[:3, 3] - T0[:3, 3] + H0.hole, P)
+        assert s == pytest.approx(s_flow, abs=0.003)  # as far along as the flow took it
+        left = 1 - (k + 1) / 3
+        assert lat == pytest.approx(0.015 * left, abs=0.003)  # across: ramped onto the axis
+        assert hole[2] - threading_height(P) == pytest.approx(-0.015 * left, abs=0.003)
+    far = [V.copy() for V in W]
+    for V in far:
+        V[2, 3] += 0.1  # 10 cm above: outside the capture zone
+    assert all(np.allclose(a, b) for a, b in zip(RingOntoPeg(at, lambda: hook)(far, T0), far))
+    assert RingOntoPeg(at, lambda: None)(W, T0) == W
+
+
+def _ctx():
+    from tests.test_recovery import _ctx as recovery_ctx
+
+    return recovery_ctx()
+
+
+@pytest.mark.parametrize("params, kinds", [
+    ({}, ("RingAlongPeg", "RingOntoPeg")), ({"heading": "flow"}, ("RingOntoPeg",)),
+    ({"aim": "flow"}, ("RingAlongPeg",)), ({"heading": "flow", "aim": "flow"}, ())])
+def test_hang_on_carries_the_heading_and_the_aim_unless_asked_for_the_flows(params, kinds):
+    from skills.behaviours import ExecuteFlow
+    from skills.constraints import Chain
+    from skills.ops import build_tree
+
+    ctx = _ctx()
+    ctx.objects.update({"mug": ObjectSpec("mug", "mug", (0.45, -0.15, 0), (1, 1, 1), "white"),
+                        "hook": ObjectSpec("hook", "hook", (0.68, 0.12, 0), (0.5, 0.5, 0.5), "gray")})
+    root = build_tree(ctx, [Step("grasp", "mug"), Step("hang_on", "hook", "mug", params=params)])
+    execute = [n for n in root.iterate() if isinstance(n, ExecuteFlow)]
+    assert len(execute) == 2  # the step and its regrasp retry
+    for e in execute:
+        parts = e.constrain.parts if isinstance(e.constrain, Chain) else () if e.constrain is None else (e.constrain,)
+        assert tuple(type(c).__name__ for c in parts) == kinds
+
+
+@pytest.mark.parametrize("params, aimed", [({}, True), ({"aim": "flow"}, False)])
+def test_cut_aims_the_blade_through_the_fruit_unless_asked_for_the_flows(params, aimed):
+    from skills.behaviours import ExecuteFlow
+    from skills.constraints import BladeThroughTarget
+    from skills.ops import build_tree
+
+    ctx = _ctx()
+    ctx.objects.update({"knife": ObjectSpec("knife", "knife", (0.4, -0.2, 0), (1, 1, 1), "gray"),
+                        "apple": ObjectSpec("apple", "fruit", (0.5, 0.1, 0), (1, 1, 1), "red")})
+    root = build_tree(ctx, [Step("grasp", "knife"), Step("cut", "apple", "knife", params=params)])
+    execute = [n for n in root.iterate() if isinstance(n, ExecuteFlow)]
+    assert execute and all(isinstance(e.constrain, BladeThroughTarget) is aimed for e in execute)

@@ -75,6 +75,21 @@ class DoorArc:
         return about_hinge(waypoints, T0, np.asarray(h.point, float), np.asarray(h.axis, float), self.max_turn_rad)
 
 
+def _ring_and_peg(read_mug: Callable[[np.ndarray], np.ndarray | None], read_peg: Callable[[], np.ndarray | None],
+                  T0: np.ndarray):
+    """(the held mug's handle ring with the hand at T0, the seen hook's peg), or None when either is not seen
+    (no mug model, no hook points, no rim or no peg in them)."""
+    from skills.hang_geometry import mug_handle, peg_geometry
+
+    mug, hook = read_mug(T0), read_peg()
+    if mug is None or hook is None:
+        return None
+    try:
+        return mug_handle(mug), peg_geometry(hook)
+    except ValueError:
+        return None
+
+
 @dataclass(frozen=True)
 class RingAlongPeg:
     """hang_on: a peg threads a handle ring only with the ring's hole along it. Each waypoint is turned
@@ -90,16 +105,13 @@ class RingAlongPeg:
     max_turn_rad: float = np.radians(45.0)  # per prediction, either way
 
     def __call__(self, waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
-        from skills.hang_geometry import mug_handle, peg_geometry, turn_to_peg
+        from skills.hang_geometry import turn_to_peg
         from skills.poses import Z_UP
 
-        mug, hook = self.read_mug(T0), self.read_peg()
-        if mug is None or hook is None or not waypoints:
+        seen = _ring_and_peg(self.read_mug, self.read_peg, T0)
+        if seen is None or not waypoints:
             return waypoints
-        try:
-            H, P = mug_handle(mug), peg_geometry(hook)
-        except ValueError:  # no rim or no peg in the points: nothing to align
-            return waypoints
+        H, P = seen
         out, n = [], len(waypoints)
         for k, W in enumerate(waypoints):
             M = W @ np.linalg.inv(T0)  # T0 → W, world frame
@@ -133,15 +145,12 @@ class RingOntoPeg:
     max_shift_m: float = 0.03  # per prediction
 
     def __call__(self, waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
-        from skills.hang_geometry import STOPPER_CLEAR_M, along_peg, mug_handle, peg_geometry, rest_point, threading_height
+        from skills.hang_geometry import STOPPER_CLEAR_M, along_peg, rest_point, threading_height
 
-        mug, hook = self.read_mug(T0), self.read_peg()
-        if mug is None or hook is None or not waypoints:
+        seen = _ring_and_peg(self.read_mug, self.read_peg, T0)
+        if seen is None or not waypoints:
             return waypoints
-        try:
-            H, P = mug_handle(mug), peg_geometry(hook)
-        except ValueError:
-            return waypoints
+        H, P = seen
         L = float(np.linalg.norm(P.tip - P.root))
         z_in, z_rest = threading_height(P), float(rest_point(H, P)[2])
         out, n = [], len(waypoints)

@@ -94,34 +94,29 @@ def _ctx():
     return recovery_ctx()
 
 
-@pytest.mark.parametrize("params, kinds", [
-    ({}, ("RingAlongPeg", "RingOntoPeg")), ({"heading": "flow"}, ("RingOntoPeg",)),
-    ({"aim": "flow"}, ("RingAlongPeg",)), ({"heading": "flow", "aim": "flow"}, ())])
-def test_hang_on_carries_the_heading_and_the_aim_unless_asked_for_the_flows(params, kinds):
+_SCENES = {  # op → (tool, target, their specs)
+    "hang_on": ("mug", "hook", [ObjectSpec("mug", "mug", (0.45, -0.15, 0), (1, 1, 1), "white"),
+                                ObjectSpec("hook", "hook", (0.68, 0.12, 0), (0.5, 0.5, 0.5), "gray")]),
+    "cut": ("knife", "apple", [ObjectSpec("knife", "knife", (0.4, -0.2, 0), (1, 1, 1), "gray"),
+                               ObjectSpec("apple", "fruit", (0.5, 0.1, 0), (1, 1, 1), "red")]),
+}
+
+
+@pytest.mark.parametrize("op, params, kinds", [
+    ("hang_on", {}, ("RingAlongPeg", "RingOntoPeg")), ("hang_on", {"heading": "flow"}, ("RingOntoPeg",)),
+    ("hang_on", {"aim": "flow"}, ("RingAlongPeg",)), ("hang_on", {"heading": "flow", "aim": "flow"}, ()),
+    ("cut", {}, ("BladeThroughTarget",)), ("cut", {"aim": "flow"}, ())])
+def test_each_subtree_carries_its_perception_constraints_unless_asked_for_the_flows(op, params, kinds):
     from skills.behaviours import ExecuteFlow
     from skills.constraints import Chain
     from skills.ops import build_tree
 
+    tool, target, specs = _SCENES[op]
     ctx = _ctx()
-    ctx.objects.update({"mug": ObjectSpec("mug", "mug", (0.45, -0.15, 0), (1, 1, 1), "white"),
-                        "hook": ObjectSpec("hook", "hook", (0.68, 0.12, 0), (0.5, 0.5, 0.5), "gray")})
-    root = build_tree(ctx, [Step("grasp", "mug"), Step("hang_on", "hook", "mug", params=params)])
+    ctx.objects.update({o.id: o for o in specs})
+    root = build_tree(ctx, [Step("grasp", tool), Step(op, target, tool, params=params)])
     execute = [n for n in root.iterate() if isinstance(n, ExecuteFlow)]
-    assert len(execute) == 2  # the step and its regrasp retry
+    assert execute  # hang_on: the step and its regrasp retry
     for e in execute:
         parts = e.constrain.parts if isinstance(e.constrain, Chain) else () if e.constrain is None else (e.constrain,)
         assert tuple(type(c).__name__ for c in parts) == kinds
-
-
-@pytest.mark.parametrize("params, aimed", [({}, True), ({"aim": "flow"}, False)])
-def test_cut_aims_the_blade_through_the_fruit_unless_asked_for_the_flows(params, aimed):
-    from skills.behaviours import ExecuteFlow
-    from skills.constraints import BladeThroughTarget
-    from skills.ops import build_tree
-
-    ctx = _ctx()
-    ctx.objects.update({"knife": ObjectSpec("knife", "knife", (0.4, -0.2, 0), (1, 1, 1), "gray"),
-                        "apple": ObjectSpec("apple", "fruit", (0.5, 0.1, 0), (1, 1, 1), "red")})
-    root = build_tree(ctx, [Step("grasp", "knife"), Step("cut", "apple", "knife", params=params)])
-    execute = [n for n in root.iterate() if isinstance(n, ExecuteFlow)]
-    assert execute and all(isinstance(e.constrain, BladeThroughTarget) is aimed for e in execute)

@@ -17,7 +17,7 @@ from scipy.spatial.transform import Rotation
 
 from flow.base import SCENE_RADIUS_M, FlowQuery
 from grounding.base import GroundingError, Region
-from skills.constraints import Constraint, constrained
+from skills.constraints import Constraint, constrained, free_yaw
 from skills.context import SkillContext
 from skills.kabsch import flow_to_transforms
 from skills.registry import SKILLS
@@ -297,6 +297,7 @@ class ExecuteFlow(StepBehaviour):
         snr = 0.0 if SKILLS[self.op].turns else self.rotation_snr  # a pour's turn is the op, kept as predicted
         Ts = flow_to_transforms(flow, rows, rotation_snr=snr)  # (T, 4, 4) world-frame motion
         self.waypoints = [Ts[t] @ T0 for t in range(1, len(Ts))]  # T_world_ee per frame
+        flow_own = self.waypoints
         if self.constrain is not None:
             self.waypoints, dropped = constrained(self.constrain, self.waypoints, T0, self.ctx.robot.reachable_chain)
             if dropped:
@@ -304,6 +305,10 @@ class ExecuteFlow(StepBehaviour):
                                           "this prediction's waypoints as the flow gave them")
         self.i = -1
         self._free_yaw()
+        if self.ctx.tracer is not None:  # the TCP path the flow gave, and the one executed (after constraints)
+            for name, Ws, color in (("flow", flow_own, (150, 150, 150)), ("executed", self.waypoints, (40, 180, 80))):
+                path = np.array([[T0[:3, 3], *(W[:3, 3] for W in Ws)]])  # (1, T, 3) TCP positions, world
+                self.ctx.tracer.log_flow(f"/world/tcp_plan/step{self.step}/{name}", path, color=color)
         steps = " → ".join("(" + ", ".join(f"{v * 100:+.1f}" for v in W[:3, 3] - T0[:3, 3]) + ")"
                            for W in self.waypoints)
         R = self.waypoints[-1][:3, :3] @ T0[:3, :3].T  # the hand's turn over the horizon, as executed
@@ -312,13 +317,9 @@ class ExecuteFlow(StepBehaviour):
                                   f"turn {ang:.0f}° (from {', '.join(f'{v:.3f}' for v in T0[:3, 3])})")
 
     def _free_yaw(self) -> None:
-        """When the arm cannot follow the waypoints with the held object's predicted orientation (a
-        side grasp carried across the table), turn the object about the vertical through its centre,
-        ramped over the waypoints, by the smallest multiple of 20° the arm can follow."""
-        from skills.poses import Z_UP, rotated_about
-
-        r = self.ctx.robot
-        if self.op not in self.yaw_free_ops or r.reachable_chain(self.waypoints):
+        """A place whose waypoints the arm cannot follow with the held object's predicted orientation:
+        the object turned about the vertical (`skills.constraints.free_yaw`)."""
+        if self.op not in self.yaw_free_ops:
             return
         model, held = self.get("/held_model"), self.get("/held")
 
@@ -326,15 +327,10 @@ class ExecuteFlow(StepBehaviour):
             pts = held_model_points(model, held, W)
             return W[:3, 3] if pts is None else pts.mean(0)
 
-        n = len(self.waypoints)
-        for deg in (d * s for d in range(20, 181, 20) for s in (1, -1)):
-            turned = [rotated_about(W, Z_UP, np.radians(deg) * (k + 1) / n, centre(W))
-                      for k, W in enumerate(self.waypoints)]
-            if r.reachable_chain(turned):
-                self.waypoints = turned
-                self.ctx.event(self.step, f"waypoints out of the arm's reach: the held object turned {deg:+d}° "
-                                          "about the vertical")
-                return
+        self.waypoints, deg = free_yaw(self.waypoints, self.ctx.robot.reachable_chain, centre)
+        if deg is not None:
+            self.ctx.event(self.step, f"waypoints out of the arm's reach: the held object turned {deg:+d}° "
+                                      "about the vertical")
 
     def initialise(self) -> None:
         self.replans = 0

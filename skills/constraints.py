@@ -11,7 +11,7 @@ from typing import Callable
 
 import numpy as np
 
-from skills.poses import rotated_about
+from skills.poses import Z_UP, rotated_about
 
 Constraint = Callable[[list[np.ndarray], np.ndarray], list[np.ndarray]]
 
@@ -25,6 +25,22 @@ def constrained(constrain: Constraint, waypoints: list[np.ndarray], T0: np.ndarr
     if getattr(constrain, "relaxable", False) and not reachable(out) and reachable(waypoints):
         return waypoints, True
     return out, False
+
+
+def free_yaw(waypoints: list[np.ndarray], reachable: Callable[[list[np.ndarray]], bool],
+             centre: Callable[[np.ndarray], np.ndarray]) -> tuple[list[np.ndarray], int | None]:
+    """When the arm cannot follow the waypoints with the held object's predicted orientation (a side
+    grasp carried across the table), turn the object about the vertical through its centre
+    (`centre(T_world_ee)` → (3,)), ramped over the waypoints, by the smallest multiple of 20° the arm
+    can follow → (waypoints, that turn in degrees; None: kept as they were)."""
+    if reachable(waypoints):
+        return waypoints, None
+    n = len(waypoints)
+    for deg in (d * s for d in range(20, 181, 20) for s in (1, -1)):
+        turned = [rotated_about(W, Z_UP, np.radians(deg) * (k + 1) / n, centre(W)) for k, W in enumerate(waypoints)]
+        if reachable(turned):
+            return turned, deg
+    return waypoints, None
 
 
 def slide_in_plane(waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
@@ -106,7 +122,6 @@ class RingAlongPeg:
 
     def __call__(self, waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
         from skills.hang_geometry import turn_to_peg
-        from skills.poses import Z_UP
 
         seen = _ring_and_peg(self.read_mug, self.read_peg, T0)
         if seen is None or not waypoints:

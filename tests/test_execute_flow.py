@@ -203,3 +203,24 @@ def test_an_aim_the_arm_cannot_follow_is_dropped_a_mechanisms_is_not(relaxable):
     ex._load()
     ys = [round(float(W[1, 3]), 3) for W in ex.waypoints]
     assert ys == ([0.0] * 3 if relaxable else [2.0] * 3)
+
+
+def test_the_trace_shows_the_flows_tcp_path_and_the_executed_one():
+    """Rerun: /world/tcp_plan/step<i>/flow (the waypoints the flow gave) and …/executed (after constraints)."""
+    class Tracer:
+        def __init__(self):
+            self.flows = {}
+
+        def log_flow(self, entity, flow, color=None):
+            self.flows[entity] = np.asarray(flow)
+
+        def log_event(self, *a, **k):
+            pass
+
+    ex = _execute(YawLimitedRobot(0.0))
+    ex.ctx.tracer = Tracer()
+    ex.constrain = lambda Ws, T0: [W + np.array([[0, 0, 0, 0], [0, 0, 0, 0.05], [0, 0, 0, 0], [0, 0, 0, 0]]) for W in Ws]
+    ex._load()
+    own, done = ex.ctx.tracer.flows["/world/tcp_plan/step0/flow"], ex.ctx.tracer.flows["/world/tcp_plan/step0/executed"]
+    assert own.shape == done.shape == (1, 4, 3)  # the start and the three waypoints
+    assert np.allclose(own[0, :, 0], [0.5, 0.6, 0.7, 0.8]) and np.allclose(done[0, 1:, 1] - own[0, 1:, 1], 0.05)

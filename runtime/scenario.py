@@ -10,23 +10,24 @@ caller applies `apply_randomization(scn, seed)` per run (seed from `--seed` or
 """
 from __future__ import annotations
 
-import copy
 import math
 import re
 from pathlib import Path
 from typing import Any, Sequence
 
-import numpy as np
 import yaml
 
 from agent.plan import PlanError, validate_steps
 from runtime.spec import (
-    DEFAULT_FRICTION, DIRECTION_WORDS, FRUIT_SHAPES, NAMED_COLORS, PREDICATES, SCENARIO_VERSION,
-    TYPE_COLORS, TYPE_MASS, TYPE_SIZES, CameraSpec, ObjectSpec, PredicateSpec, RandomizeSpec,
-    Scenario, footprint_radius,
+    DEFAULT_FRICTION, FRUIT_SHAPES, NAMED_COLORS, SCENARIO_VERSION, TYPE_COLORS, TYPE_MASS, TYPE_SIZES,
+    CameraSpec, ObjectSpec, RandomizeSpec, Scenario,
+)
+from runtime.scenario_place import (  # noqa: F401 - the placement rules, importable from here as before
+    FURNITURE_TYPES, MAX_TRIES, OVERLAP_TOL_M, REACH_FURNITURE_M, REACH_MAX_M, REACH_MIN_M, REACH_Y_M,
+    apply_randomization, overlap_m, reach_problem,
 )
 from runtime.scenario_success import _show, _suggest, SuccessChecks
-from skills.registry import ARTICULATED, CONTAINERS
+from skills.registry import CONTAINERS
 
 MAX_BYTES = 256 * 1024
 TOP_KEYS = ("version", "name", "description", "seed", "scene", "instruction", "steps", "success", "limits",
@@ -37,14 +38,10 @@ OBJECT_KEYS = ("id", "type", "color", "position", "yaw_deg", "size", "contents",
 RANDOMIZE_KEYS = ("position_jitter_m", "yaw_jitter_deg")
 LIMITS_KEYS = ("time_s",)
 CONTAINER_TYPES = CONTAINERS  # cup, mug, bowl, basket, bottle
-FURNITURE_TYPES = ARTICULATED  # oven, cabinet, drawer
 FIXED_TYPES = FURNITURE_TYPES + ("button", "hook")
 TYPE_ALIASES = {"box": "block", "cube": "block", "glass": "cup", "apple": "fruit", "banana": "fruit",
                 "door": "cabinet", "cupboard": "cabinet", "jar": "bottle", "dish": "plate"}
-REACH_MIN_M, REACH_MAX_M, REACH_FURNITURE_M, REACH_Y_M = 0.25, 0.85, 1.0, 0.45
 Z_RANGE_M = (-0.001, 0.5)
-OVERLAP_TOL_M = 0.005
-MAX_TRIES = 50
 # key → (low, high, low_open, high_open)
 CAMERA_RANGES = {"fov_deg": (10, 150, True, True), "depth_noise_m": (0, 0.1, False, False),
                  "near": (0, 1, True, False), "far": (0, 100, True, False)}
@@ -74,23 +71,6 @@ def _join(key: str, sub: str) -> str:
 
 def _interval(lo: float, hi: float, lo_open: bool, hi_open: bool) -> str:
     return f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
-
-
-def reach_problem(type_: str, pos: Sequence[float]) -> str | None:
-    """Why `pos` is out of the arm's reach for this type, or None."""
-    far = REACH_FURNITURE_M if type_ in FURNITURE_TYPES else REACH_MAX_M
-    d = math.hypot(pos[0], pos[1])
-    if d < REACH_MIN_M or d > far:
-        return f"is {d:.2f} m from the robot base, outside [{REACH_MIN_M}, {far}] m"
-    if abs(pos[1]) > REACH_Y_M:
-        return f"has |y| = {abs(pos[1]):.2f} m, more than {REACH_Y_M} m to the side"
-    return None
-
-
-def overlap_m(a: ObjectSpec, pa: Sequence[float], b: ObjectSpec, pb: Sequence[float]) -> float:
-    """How far (m) the footprint circles of `a` at `pa` and `b` at `pb` overlap (<= 0: apart)."""
-    need = footprint_radius(a.type, a.size) + footprint_radius(b.type, b.size)
-    return need - math.hypot(pa[0] - pb[0], pa[1] - pb[1])
 
 
 class _Parser(SuccessChecks):
@@ -444,49 +424,3 @@ def load_scenario(path: str | Path, seed: int | None = None) -> Scenario:
     if seed is not None:
         scn.seed = seed
     return scn
-
-
-def apply_randomization(scn: Scenario, seed: int) -> Scenario:
-    """A deep copy with movable objects jittered per `scn.randomize`, deterministic in `seed`.
-
-    Positions move uniformly within a disc of radius position_jitter_m (z kept),
-    yaw by ±yaw_jitter_deg; fixed objects stay. Each object gets up to MAX_TRIES
-    samples that keep it in reach and clear of those placed before it; if none
-    fits it stays at its written position (an error if that is now blocked).
-    """
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ScenarioError(scn.path, "seed", f"must be a non-negative whole number, got {_show(seed)}")
-    out = copy.deepcopy(scn)
-    out.seed = int(seed)
-    jit, yaw_jit = scn.randomize.position_jitter_m, scn.randomize.yaw_jitter_deg
-    if jit <= 0 and yaw_jit <= 0:
-        return out
-    rng = np.random.default_rng(int(seed))
-    placed = [o for o in out.objects if o.fixed]
-
-    def fits(o: ObjectSpec, pos: tuple[float, float, float]) -> bool:
-        return reach_problem(o.type, pos) is None and all(
-            overlap_m(o, pos, q, q.position) <= OVERLAP_TOL_M for q in placed)
-
-    for o in out.objects:
-        if o.fixed:
-            continue
-        x0, y0, z0 = o.position
-        pos = o.position
-        if jit > 0:
-            for _ in range(MAX_TRIES):
-                r, th = jit * math.sqrt(rng.random()), rng.uniform(0.0, 2 * math.pi)
-                cand = (x0 + r * math.cos(th), y0 + r * math.sin(th), z0)
-                if fits(o, cand):
-                    pos = cand
-                    break
-            else:
-                if not fits(o, pos):
-                    raise ScenarioError(scn.path, "scene.randomize.position_jitter_m",
-                                        f"with seed {seed}, `{o.id}` found no free spot in {MAX_TRIES} tries",
-                                        "Reduce position_jitter_m or space the objects further apart.")
-        o.position = pos
-        if yaw_jit > 0:
-            o.yaw_deg = o.yaw_deg + float(rng.uniform(-yaw_jit, yaw_jit))
-        placed.append(o)
-    return out

@@ -76,6 +76,13 @@ def test_unknown_flow_name_exits_2(root):
     assert p.returncode == 2 and "--flow" in p.stderr and "keypoint" in p.stderr
 
 
+@pytest.mark.parametrize("cmd", ["run", "regress"])
+def test_a_bad_param_exits_2_naming_it(root, cmd):
+    p = _cli(cmd, str(root / "scenarios/cut_fruit.yaml"), "--param", "cut.aim=sideways")
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert "--param cut.aim=sideways" in p.stderr and "target, flow" in p.stderr
+
+
 def test_help_is_fast():
     import time
 

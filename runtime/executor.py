@@ -110,7 +110,7 @@ def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, A
 
     build_tree = get_policy(opts.policy)
     if opts.params:
-        from agent.plan import with_params
+        from agent.plan import format_param_overrides, with_params
 
         steps = with_params(steps, opts.params)
     wall0 = time.perf_counter()
@@ -129,8 +129,6 @@ def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, A
                               "predicates": [], "sim_time_s": 0.0, "wall_time_s": 0.0,
                               "options": {"policy": opts.policy, "grounder": opts.grounder, "flow": opts.flow}}
     if opts.params:
-        from agent.plan import format_param_overrides
-
         result["options"]["params"] = format_param_overrides(opts.params)
     plan = build_tree(ctx, steps, world, embodiment=opts.embodiment)
     root = SimTimeout("task", plan, scn.time_s, clock=lambda: world.sim_time)

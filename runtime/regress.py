@@ -79,12 +79,9 @@ def _flow_label(spec: str) -> str:
 def _one(job: tuple) -> dict[str, Any]:
     from runtime.executor import RunOptions, run_steps
 
-    from agent.plan import parse_param_overrides
-
-    scn, steps, seed, policy, grounder, flow, embodiment, param = job
+    scn, steps, seed, policy, grounder, flow, embodiment, params = job
     return run_steps(scn, steps, RunOptions(seed=seed, policy=policy, grounder=grounder, flow=flow,
-                                            embodiment=embodiment,
-                                            params=parse_param_overrides(param.split(",") if param else [])))
+                                            embodiment=embodiment, params=params))
 
 
 def _summarise(results: list[dict[str, Any]], cfg: dict[str, Any], seeds: int, first_seed: int = 0) -> dict[str, Any]:
@@ -102,13 +99,16 @@ def _summarise(results: list[dict[str, Any]], cfg: dict[str, Any], seeds: int, f
 def compare(scns: list, seeds: int, jobs: int, configs: list[dict[str, str]], planner: str | None,
             resolve: Callable, first_seed: int = 0) -> list[dict[str, Any]]:
     """→ one report (as `regress`) per configuration, all runs in one pool; seeds first_seed .. +seeds-1."""
+    from agent.plan import parse_param_overrides
+
     work, owner = [], []
     for ci, cfg in enumerate(configs):
+        params = parse_param_overrides(cfg["param"].split(",")) if cfg.get("param") else {}
         for scn in scns:
             steps = resolve(scn, planner)
             for s in range(first_seed, first_seed + seeds):
                 work.append((scn, steps, s, cfg["policy"], cfg["grounder"], cfg["flow"], cfg["embodiment"],
-                             cfg.get("param", "")))
+                             params))
                 owner.append(ci)
     if jobs > 1:
         with mp.get_context("spawn").Pool(jobs) as pool:

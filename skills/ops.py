@@ -236,28 +236,32 @@ class _Retreat(py_trees.behaviour.Behaviour):
         return py_trees.common.Status.RUNNING
 
 
-def _ring_constraint(ctx: SkillContext, step: Step, state: dict) -> Constraint | None:
-    """hang_on's heading (`heading: peg`) and aim (`aim: peg`): the held mug (grasp-time model at the hand)
-    against the hook seen at the step's start; None when both are the flow's."""
+def _seen(ctx: SkillContext, step: Step, state: dict):
+    """The camera-only inputs of a tool op's constraints: (the held tool's points (N, 3) with the hand at
+    T_world_ee — the grasp-time model —, the target's points (M, 3) as recorded at the step's start)."""
     from skills.behaviours import held_model_points
 
-    def mug(T: np.ndarray) -> np.ndarray | None:
+    def tool(T: np.ndarray) -> np.ndarray | None:
         return held_model_points(ctx.read("/held_model"), step.tool, T)
 
-    def hook() -> np.ndarray | None:
+    def target() -> np.ndarray | None:
         return state.get("target_points")
 
+    return tool, target
+
+
+def _ring_constraint(ctx: SkillContext, step: Step, state: dict) -> Constraint | None:
+    """hang_on's heading (`heading: peg`) and aim (`aim: peg`): the held mug against the hook seen at the
+    step's start; None when both are the flow's."""
+    mug, hook = _seen(ctx, step, state)
     parts = ([RingAlongPeg(mug, hook)] if step.params.get("heading") != "flow" else []) + \
             ([RingOntoPeg(mug, hook)] if step.params.get("aim") != "flow" else [])
     return None if not parts else parts[0] if len(parts) == 1 else Chain(tuple(parts))
 
 
 def _blade_through_target(ctx: SkillContext, step: Step, state: dict) -> BladeThroughTarget:
-    """cut's aim: the held knife (grasp-time model at the hand) against the fruit seen at the step's start."""
-    from skills.behaviours import held_model_points
-
-    return BladeThroughTarget(lambda T: held_model_points(ctx.read("/held_model"), step.tool, T),
-                              lambda: state.get("target_points"))
+    """cut's aim: the held knife against the fruit seen at the step's start."""
+    return BladeThroughTarget(*_seen(ctx, step, state))
 
 
 def _generic_tree(ctx: SkillContext, i: int, step: Step) -> py_trees.behaviour.Behaviour:

@@ -6,6 +6,7 @@ import pytest
 from runtime.spec import ObjectSpec, Step
 from skills.poses import frame
 from tests.test_grasp import _synthetic_hook, _synthetic_mug
+from tests.test_recovery import _ctx
 
 
 def _knife() -> np.ndarray:
@@ -86,12 +87,6 @@ def test_ring_onto_peg_holds_the_hole_on_the_pegs_line_and_leaves_how_far_along_
         V[2, 3] += 0.1  # 10 cm above: outside the capture zone
     assert all(np.allclose(a, b) for a, b in zip(RingOntoPeg(at, lambda: hook)(far, T0), far))
     assert RingOntoPeg(at, lambda: None)(W, T0) == W
-
-
-def _ctx():
-    from tests.test_recovery import _ctx as recovery_ctx
-
-    return recovery_ctx()
 
 
 _SCENES = {  # op → (tool, target, their specs)

@@ -58,19 +58,14 @@ def parser(description: str, scenario: str, png_help: str) -> argparse.ArgumentP
 
 
 def step_params(specs: Sequence[str]) -> dict[str, dict[str, Any]]:
-    """['cut.aim=flow', …] → {'cut': {'aim': 'flow'}}; a number-looking value is a float."""
-    out: dict[str, dict[str, Any]] = {}
-    for spec in specs:
-        key, sep, value = spec.partition("=")
-        op, dot, name = key.partition(".")
-        if not (sep and dot and op and name):
-            raise SystemExit(f"--param {spec!r}: expected OP.NAME=VALUE, e.g. cut.aim=flow")
-        try:
-            v: Any = float(value)
-        except ValueError:
-            v = value
-        out.setdefault(op, {})[name] = v
-    return out
+    """--param texts → {op: {name: value}}, checked as `bridgeact run --param` checks them
+    (`agent.plan.parse_param_overrides`); a bad one ends the run with its message."""
+    from agent.plan import PlanError, parse_param_overrides
+
+    try:
+        return parse_param_overrides(specs)
+    except PlanError as e:
+        raise SystemExit(f"{Path(sys.argv[0]).name}: {e}") from None
 
 
 def report(args: Any, rows: list[dict[str, Any]], summarise: Callable[[list[dict[str, Any]]], dict[str, Any]],

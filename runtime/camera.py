@@ -12,7 +12,7 @@ import numpy as np
 from bridgeact.runtime._pb import p, quiet
 
 from bridgeact.grounding.base import Observation
-from bridgeact.spec import CameraSpec
+from bridgeact.spec import CameraSpec, LightSpec
 
 
 def look_at_pose(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
@@ -31,8 +31,13 @@ def look_at_pose(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
 
 
 class Camera:
-    def __init__(self, spec: CameraSpec, cid: int, use_egl: bool, rng: np.random.Generator) -> None:
+    def __init__(self, spec: CameraSpec, cid: int, use_egl: bool, rng: np.random.Generator,
+                 light: LightSpec | None = None) -> None:
         self.spec, self.cid, self.rng = spec, cid, rng
+        # the scene's light (scenario `scene.light`) as getCameraImage arguments; none: the renderer's default
+        self.light_args = {} if light is None else {
+            "lightDirection": list(light.direction), "lightAmbientCoeff": light.ambient,
+            "lightDiffuseCoeff": light.diffuse}
         self.renderer = p.ER_BULLET_HARDWARE_OPENGL if use_egl else p.ER_TINY_RENDERER
         self.set_pose(spec.position, spec.look_at)
         W, H = spec.width, spec.height
@@ -51,7 +56,7 @@ class Camera:
         with quiet():  # the EGL renderer prints its GL vendor on first use
             _, _, rgba, zbuf, seg = p.getCameraImage(
                 s.width, s.height, self.view, self.proj, renderer=self.renderer,
-                flags=p.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX, physicsClientId=self.cid)
+                flags=p.ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX, physicsClientId=self.cid, **self.light_args)
         rgba = np.reshape(np.asarray(rgba, dtype=np.uint8), (s.height, s.width, 4))
         zbuf = np.reshape(np.asarray(zbuf, dtype=np.float32), (s.height, s.width))
         seg = np.reshape(np.asarray(seg, dtype=np.int64), (s.height, s.width))

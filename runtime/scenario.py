@@ -254,7 +254,7 @@ class _Parser(SceneChecks, SuccessChecks):
         name = self.soft(self.name, data["name"]) if "name" in data else None
         description = self.soft(self.description, data.get("description", ""))
         seed = self.soft(self.integer, data.get("seed", 0), "seed", 0, SEED_MAX)
-        camera, objects, randomize = self.scene(data)
+        camera, light, objects, randomize = self.scene(data)
         instruction = steps = None
         if "instruction" in data:
             instruction = self.soft(self.text, data["instruction"], "instruction", "Pick up the red cup")
@@ -270,8 +270,8 @@ class _Parser(SceneChecks, SuccessChecks):
         faults = self.soft(parse_faults, self, data["faults"], [o.id for o in objects]) if "faults" in data else []
         raise_all(self._sinks[0])
         return Scenario(name=name, objects=objects, version=SCENARIO_VERSION, description=description,
-                        seed=seed, camera=camera, randomize=randomize, instruction=instruction, steps=steps,
-                        success=success, time_s=time_s, faults=faults, path=self.file)
+                        seed=seed, camera=camera, light=light, randomize=randomize, instruction=instruction,
+                        steps=steps, success=success, time_s=time_s, faults=faults, path=self.file)
 
     def name(self, v: Any) -> str:
         name = self.text(v, "name", "pour_water")
@@ -287,22 +287,24 @@ class _Parser(SceneChecks, SuccessChecks):
         return v.strip()
 
     def scene(self, data: dict[Any, Any]) -> tuple[Any, list[Any], Any]:
-        """(camera, objects, randomize); the objects that are valid (an empty list when `scene` is unusable)."""
+        """(camera, light, objects, randomize); the objects that are valid (an empty list when `scene` is
+        unusable); light None when the scene has none."""
         if "scene" not in data:
             self.lenient_refs = True
-            return None, [], None
+            return None, None, [], None
         scene = self.soft(self.mapping, data["scene"], "scene",
                           "scene: {objects: [{id: cup, type: cup, position: [0.5, 0, 0]}]}")
         if scene is None:
             self.lenient_refs = True
-            return None, [], None
+            return None, None, [], None
         self.soft(self.keys, scene, "scene", SCENE_KEYS, "scene", ("objects",), {"objects": "objects: [{id: cup, ...}]"})
         camera = self.soft(self.camera, scene.get("camera", {}))
+        light = self.soft(self.light, scene["light"]) if "light" in scene else None
         objects = self.soft(self.objects, scene["objects"]) if "objects" in scene else None
         if objects is None:
             self.lenient_refs = True
         randomize = self.soft(self.randomize, scene.get("randomize", {}))
-        return camera, objects or [], randomize
+        return camera, light, objects or [], randomize
 
     def steps(self, raw: Any, objects: list[Any]) -> list[Step]:
         """Every step checked; a step naming an object already reported is not reported again."""

@@ -1,4 +1,4 @@
-"""Scenario loader, part 2: `scene:` — the camera, the objects and their randomisation.
+"""Scenario loader, part 2: `scene:` — the camera, the light, the objects and their randomisation.
 
 A mixin of `runtime.scenario._Parser` (it uses the parser's `fail`, `soft`, `mapping`, `keys`, `number`,
 `integer`, `vec3` and `text`). Each object's fields are checked independently, so one object with three
@@ -12,16 +12,18 @@ import re
 from typing import Any
 
 from bridgeact.spec import (
-    DEFAULT_FRICTION, FRUIT_SHAPES, NAMED_COLORS, TYPE_COLORS, TYPE_MASS, TYPE_SIZES, CameraSpec, ObjectSpec,
-    RandomizeSpec,
+    DEFAULT_FRICTION, FRUIT_SHAPES, NAMED_COLORS, TYPE_COLORS, TYPE_MASS, TYPE_SIZES, CameraSpec, LightSpec,
+    ObjectSpec, RandomizeSpec,
 )
 from bridgeact.runtime.scenario_place import (
     FURNITURE_TYPES, OVERLAP_TOL_M, REACH_FURNITURE_M, REACH_MAX_M, REACH_MIN_M, REACH_Y_M, overlap_m, reach_problem,
 )
 from bridgeact.runtime.scenario_success import _show, _suggest
-from bridgeact.spec.catalogue import CONTAINERS
+from bridgeact.spec.catalogue import CONTAINERS, nearest_color_name
 
-SCENE_KEYS = ("camera", "objects", "randomize")
+SCENE_KEYS = ("camera", "light", "objects", "randomize")
+LIGHT_KEYS = ("direction", "ambient", "diffuse")
+LIGHT_RANGES = {"ambient": (0, 1, False, False), "diffuse": (0, 1, False, False)}
 CAMERA_KEYS = ("position", "look_at", "width", "height", "fov_deg", "depth_noise_m", "near", "far")
 OBJECT_KEYS = ("id", "type", "color", "position", "yaw_deg", "size", "contents", "joint", "shape", "mass", "friction")
 OBJECT_REQUIRED = ("id", "type", "position")
@@ -83,6 +85,22 @@ class SceneChecks:
         if sec.failed:
             raise sec.error()
         return CameraSpec(pos, look, width, height, fov, noise, near, far)
+
+    def light(self, raw: Any) -> LightSpec:
+        key, dflt = "scene.light", LightSpec()
+        d = self.mapping(raw, key, "light: {direction: [0.3, -0.4, 0.85]}")
+        with self.section() as sec:
+            self.soft(self.keys, d, key, LIGHT_KEYS, "light", ("direction",), {"direction": "direction: [0.3, -0.4, 0.85]"})
+            v = self.soft(self.vec3, d.get("direction", dflt.direction), f"{key}.direction", (0.3, -0.4, 0.85))
+            n = math.sqrt(sum(x * x for x in v)) if v is not None else 1.0
+            if n < 1e-6:
+                self.record(self.fail(f"{key}.direction", "must not be the zero vector (it points from the table "
+                                      "toward the light)", "Write e.g. direction: [0.3, -0.4, 0.85]."))
+            ambient, diffuse = (self.soft(self.number, d.get(k, getattr(dflt, k)), f"{key}.{k}", *LIGHT_RANGES[k])
+                                for k in ("ambient", "diffuse"))
+        if sec.failed:
+            raise sec.error()
+        return LightSpec((v[0] / n, v[1] / n, v[2] / n), ambient, diffuse)
 
     def randomize(self, raw: Any) -> RandomizeSpec:
         d = self.mapping(raw, "scene.randomize", "randomize: {position_jitter_m: 0.03, yaw_jitter_deg: 20}")
@@ -241,4 +259,4 @@ class SceneChecks:
             scaled = ", ".join(f"{min(max(x / 255, 0), 1):.2f}" for x in rgb)
             raise self.fail(key, f"components must be in 0..1, got {_show(v)}",
                             f"Write e.g. color: [{scaled}] (0-255 values divided by 255).")
-        return (rgb[0], rgb[1], rgb[2]), None
+        return (rgb[0], rgb[1], rgb[2]), nearest_color_name(rgb)

@@ -22,12 +22,13 @@ from bridgeact.agent.plan import STEP_KEYS
 from bridgeact.skills.registry import OPS, op_specs
 from bridgeact.spec import (
     DIRECTION_WORDS, FRUIT_SHAPES, NAMED_COLORS, PREDICATES, SCENARIO_VERSION, TYPE_MASS, TYPE_SIZES, CameraSpec,
+    LightSpec,
 )
 from bridgeact.runtime.faults import FAULT_KEYS
 from bridgeact.runtime.scenario import LIMITS_KEYS, NAME_RE, SEED_MAX, TIME_RANGE_S, TOP_KEYS, TOP_REQUIRED
 from bridgeact.runtime.scenario_objects import (
-    CAMERA_INT_RANGES, CAMERA_KEYS, CAMERA_RANGES, ID_RE, JOINT_RANGE, OBJECT_KEYS, OBJECT_RANGES, OBJECT_REQUIRED,
-    PARTICLES_RANGE, RANDOMIZE_KEYS, RANDOMIZE_RANGES, SCENE_KEYS, SIZE_RANGE, TYPE_ONLY_KEYS, Z_RANGE_M,
+    CAMERA_INT_RANGES, CAMERA_KEYS, CAMERA_RANGES, ID_RE, JOINT_RANGE, LIGHT_KEYS, LIGHT_RANGES, OBJECT_KEYS,
+    OBJECT_RANGES, OBJECT_REQUIRED, PARTICLES_RANGE, RANDOMIZE_KEYS, RANDOMIZE_RANGES, SCENE_KEYS, SIZE_RANGE, TYPE_ONLY_KEYS, Z_RANGE_M,
 )
 from bridgeact.runtime.scenario_success import PREDICATE_RANGES
 from bridgeact.spec.catalogue import DEFAULT_FRICTION
@@ -80,6 +81,15 @@ def _camera() -> dict[str, Any]:
         else:
             props[k]["default"] = list(d[k])
     return _obj(props, description="the RGB-D camera (pinhole); all keys optional")
+
+
+def _light() -> dict[str, Any]:
+    d = asdict(LightSpec())
+    props: dict[str, Any] = {"direction": _vec3("from the table toward the light (world frame; not all zero)")}
+    for k in LIGHT_KEYS[1:]:
+        props[k] = _num(LIGHT_RANGES[k], default=d[k])
+    return _obj(props, ("direction",), description="the light the camera images are rendered with (default: the "
+                "renderer's)")
 
 
 def _object() -> dict[str, Any]:
@@ -179,7 +189,7 @@ def _fault() -> dict[str, Any]:
 
 def scenario_schema() -> dict[str, Any]:
     """The JSON Schema of scenario YAML version 1 (module note)."""
-    scene = _obj({"camera": _camera(),
+    scene = _obj({"camera": _camera(), "light": _light(),
                   "objects": {"type": "array", "minItems": 1, "items": _object()},
                   "randomize": _obj({k: _num((*RANDOMIZE_RANGES[k], False, False), default=0.0)
                                      for k in RANDOMIZE_KEYS},

@@ -5,7 +5,10 @@ then checked event by event before anything is built: at most MAX_DEPTH nested m
 aliases may not expand the document past MAX_EXPANDED (values counted as if every alias were copied,
 text by its length) — the "billion laughs" document is refused in one pass over its ~1 KB of events
 instead of being expanded. Only then is it composed (duplicate keys reported) and loaded with a
-SafeLoader (no tags, nothing executed) that keeps YAML 1.2 booleans.
+SafeLoader (no tags, nothing executed) that keeps YAML 1.2 booleans. Where libyaml is installed the
+same passes run in its C parser first (the document composed once: duplicate keys walked on the node,
+then built from it); any problem there sends the text through the pure-Python passes, so every message
+stays theirs — a thousand generated scenes load in seconds instead of a minute.
 """
 from __future__ import annotations
 
@@ -41,12 +44,18 @@ def _line(ev: Any) -> str:
     return f"line {ev.start_mark.line + 1}" if getattr(ev, "start_mark", None) is not None else ""
 
 
-def check_bounds(text: str, fail: ErrorFactory) -> None:
+_CLoader: Any = None
+if hasattr(yaml, "CSafeLoader"):  # libyaml: the same rules, parsed in C
+    class _CLoader(yaml.CSafeLoader):  # type: ignore[no-redef]
+        yaml_implicit_resolvers = _Loader.yaml_implicit_resolvers
+
+
+def check_bounds(text: str, fail: ErrorFactory, loader: Any = _Loader) -> None:
     """Depth and alias expansion of `text`'s events (module note); `fail(key, problem, fix)` builds the error."""
     depth, size = 0, 0
     anchors: dict[str, int] = {}
     open_nodes: list[tuple[str | None, int]] = []
-    for ev in yaml.parse(text, Loader=_Loader):
+    for ev in yaml.parse(text, Loader=loader):
         if isinstance(ev, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
             depth += 1
             if depth > MAX_DEPTH:
@@ -75,6 +84,13 @@ def check_bounds(text: str, fail: ErrorFactory) -> None:
 
 def check_duplicate_keys(text: str, fail: ErrorFactory) -> None:
     """YAML silently keeps the last of two equal keys; report it instead (compose only, no objects built)."""
+    root = yaml.compose(text, Loader=_Loader)
+    if root is not None:
+        walk_duplicates(root, fail)
+
+
+def walk_duplicates(root: yaml.Node, fail: ErrorFactory) -> None:
+    """`fail(...)` raised at the first key written twice in one mapping of a composed document."""
     seen_nodes: set[int] = set()
 
     def walk(node: yaml.Node, path: str) -> None:
@@ -94,9 +110,29 @@ def check_duplicate_keys(text: str, fail: ErrorFactory) -> None:
             for i, v in enumerate(node.value):
                 walk(v, f"{path}[{i}]")
 
-    root = yaml.compose(text, Loader=_Loader)
-    if root is not None:
-        walk(root, "")
+    walk(root, "")
+
+
+_UNREAD = object()
+
+
+def _fast_load(text: str, fail: ErrorFactory) -> Any:
+    """The document through libyaml (module note), or _UNREAD: libyaml missing, or any problem at all."""
+    if _CLoader is None:
+        return _UNREAD
+    try:
+        check_bounds(text, fail, _CLoader)
+        loader = _CLoader(text)
+        try:
+            node = loader.get_single_node()
+            if node is None:
+                return None
+            walk_duplicates(node, fail)
+            return loader.construct_document(node)
+        finally:
+            loader.dispose()
+    except Exception:  # noqa: BLE001 - the pure-Python passes report it in their words
+        return _UNREAD
 
 
 def parse_text(text: str, fail: ErrorFactory) -> Any:
@@ -104,6 +140,9 @@ def parse_text(text: str, fail: ErrorFactory) -> Any:
     if len(text.encode("utf-8", "replace")) > MAX_BYTES:
         raise fail("", f"is larger than {MAX_BYTES // 1024} KiB",
                    "Scenario files are small; split it or remove generated data.")
+    data = _fast_load(text, fail)
+    if data is not _UNREAD:
+        return data
     try:
         check_bounds(text, fail)
         check_duplicate_keys(text, fail)

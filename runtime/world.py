@@ -76,7 +76,7 @@ class World:
         self._monitored = [b for b in self.objects.values() if b.monitor is not None]
         self.labels = self._labels()
         self.rng = np.random.default_rng(seed)
-        self.camera = Camera(scn.camera, cid, self.egl, np.random.default_rng(seed + 7919))
+        self.camera = Camera(scn.camera, cid, self.egl, np.random.default_rng(seed + 7919), scn.light)
         self.controller = PoseController(self.robot, self.dt, limits)
         self.sim_time = 0.0
         self.steps = 0

@@ -95,7 +95,7 @@ def test_full_scenario_parses_with_defaults(tmp_path: Path) -> None:
     assert bowl.size == TYPE_SIZES["bowl"] and bowl.color_name == "yellow" and bowl.mass == 0.25
     assert bowl.friction == 0.9 and not bowl.fixed and bowl.joint is None
     assert oven.fixed and oven.joint == {"start": 0.25}
-    assert apple.shape == "apple" and apple.color == (0.2, 0.8, 0.1) and apple.color_name is None
+    assert apple.shape == "apple" and apple.color == (0.2, 0.8, 0.1) and apple.color_name == "green"
     assert [s.to_dict() for s in scn.steps or []] == BASE["steps"]
     assert [p.to_dict() for p in scn.success][0] == BASE["success"][0]
     assert scn.success[2].args["direction"] == [1.0, 0.0, 0.0]

@@ -73,3 +73,42 @@ def footprint_radius(type_: str, size: dict[str, float]) -> float:
         return max(0.05, size["peg_length"])
     x, y = size.get("x", 0.05), size.get("y", 0.05)
     return 0.5 * (x * x + y * y) ** 0.5
+
+
+def _lab(rgb: tuple[float, float, float] | list[float]) -> tuple[float, float, float]:
+    """sRGB in 0..1 → CIE Lab (D65)."""
+    lin = [c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4 for c in rgb]
+    x = (0.4124 * lin[0] + 0.3576 * lin[1] + 0.1805 * lin[2]) / 0.95047
+    y = 0.2126 * lin[0] + 0.7152 * lin[1] + 0.0722 * lin[2]
+    z = (0.0193 * lin[0] + 0.1192 * lin[1] + 0.9505 * lin[2]) / 1.08883
+
+    def f(t: float) -> float:
+        return t ** (1 / 3) if t > 0.008856 else 7.787 * t + 16 / 116
+
+    fx, fy, fz = f(x), f(y), f(z)
+    return 116 * fy - 16, 500 * (fx - fy), 200 * (fy - fz)
+
+
+ACHROMATIC_CHROMA = 14.0  # Lab chroma below which a colour is white, gray or black (as grounding/rgbd.py)
+
+
+def nearest_color_name(rgb: tuple[float, float, float] | list[float]) -> str:
+    """The common colour word for an RGB colour (0..1): white/gray/black below ACHROMATIC_CHROMA by
+    lightness, otherwise the named colour of the nearest hue (of those within 10° of it, the nearest in
+    Lab). The scenario loader names an `[r, g, b]` object with it (ObjectSpec.color_name)."""
+    import math
+
+    L, a, b = _lab(rgb)
+    names = [n for n in NAMED_COLORS if n != "grey"]
+    labs = {n: _lab(NAMED_COLORS[n]) for n in names}
+    if math.hypot(a, b) < ACHROMATIC_CHROMA:
+        return min(("white", "gray", "black"), key=lambda n: abs(labs[n][0] - L))
+    hue = math.atan2(b, a)
+
+    def dh(n: str) -> float:
+        return abs((math.atan2(labs[n][2], labs[n][1]) - hue + math.pi) % (2 * math.pi) - math.pi)
+
+    chromatic = [n for n in names if math.hypot(labs[n][1], labs[n][2]) >= ACHROMATIC_CHROMA]
+    best = min(dh(n) for n in chromatic)
+    near = [n for n in chromatic if dh(n) <= best + math.radians(10)]
+    return min(near, key=lambda n: math.dist(labs[n], (L, a, b)))

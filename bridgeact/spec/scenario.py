@@ -46,12 +46,22 @@ class CameraSpec:
 
 
 @dataclass
+class LightSpec:
+    """The scene's light for the camera images: `direction` (unit vector from the table toward the
+    light, world frame) and the renderer's ambient / diffuse shares."""
+
+    direction: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    ambient: float = 0.6
+    diffuse: float = 0.35
+
+
+@dataclass
 class ObjectSpec:
     id: str
     type: str
     position: tuple[float, float, float]
     color: tuple[float, float, float]
-    color_name: str | None = None  # the word the user wrote, or the type default
+    color_name: str | None = None  # the word the user wrote, the type default, or the nearest word to an rgb list
     yaw_deg: float = 0.0
     size: dict[str, float] = field(default_factory=dict)  # full dict, defaults filled
     mass: float | None = None
@@ -85,6 +95,7 @@ class Scenario:
     description: str = ""
     seed: int = 0
     camera: CameraSpec = field(default_factory=CameraSpec)
+    light: LightSpec | None = None  # None: the renderer's default light
     randomize: RandomizeSpec = field(default_factory=RandomizeSpec)
     instruction: str | None = None
     steps: list[Step] | None = None

@@ -137,8 +137,10 @@ def build_drawer(spec: ObjectSpec, cid: int) -> Built:
                   (-X / 2 - 0.01, 0, floor), inertial_pos=(0.01 + d / 2, 0, ht / 2), limits=(0.0, travel))
     handle = Link("handle", _bar_handle("y", min(0.08, Y / 2 - 0.03)), 0.1, 0, p.JOINT_FIXED,
                   pos=(-0.01 - STANDOFF, 0, hf - 0.035))
+    # the tray's inside in the drawer link's frame: x (front to back), |y| half width, z top of its walls
+    tray_box = {"x": (0.01, 0.01 + d), "half_y": wi / 2 - 0.008, "z": (0.0, ht + 0.002)}
     return _assemble(spec, cid, floor, drawer, handle, (0.0, travel),
-                     {"kind": "prismatic", "axis": (-1, 0, 0), "bar_axis": "y"})
+                     {"kind": "prismatic", "axis": (-1, 0, 0), "bar_axis": "y", "tray": tray_box})
 
 
 # --- button -------------------------------------------------------------------

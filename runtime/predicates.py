@@ -44,9 +44,19 @@ def on(w: World, what: str, support: str) -> Result:
 
 
 def inside(w: World, what: str, container: str) -> Result:
+    """value: the centre's horizontal distance (m) from the container's centre (a drawer: from its
+    tray's centre line); holds when the centre is within the container's inner volume (the tray's)."""
     lo, hi = w.object_aabb(what)
     c = (lo + hi) / 2
     b = w.objects[container]
+    if "tray" in b.state:
+        from bridgeact.runtime.props_state import part_frame
+
+        box, T = b.state["tray"], part_frame(w, container, "drawer")
+        loc = T[:3, :3].T @ (c - T[:3, 3])
+        holds = box["x"][0] <= loc[0] <= box["x"][1] and abs(loc[1]) <= box["half_y"] and \
+            box["z"][0] <= loc[2] <= box["z"][1] + 0.03
+        return float(abs(loc[1])), bool(holds)
     clo, chi = w.object_aabb(container)
     r = float(np.linalg.norm(c[:2] - (clo[:2] + chi[:2]) / 2))
     holds = r <= max(b.inner_radius, 0.01) and clo[2] <= c[2] <= chi[2] + 0.01

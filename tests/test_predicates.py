@@ -173,3 +173,23 @@ def test_existing_predicates_still_report_values():
         assert not _one(w, "held", what="block")["holds"]
     finally:
         w.close()
+
+
+def test_inside_an_open_drawer_is_inside_its_tray():
+    w = make_world([{"id": "drawer", "type": "drawer", "position": [0.72, 0.0, 0.0], "yaw_deg": 20.0,
+                     "joint": {"start": 1.0}},
+                    {"id": "block", "type": "block", "position": [0.4, -0.25, 0.0]}])
+    try:
+        from bridgeact.runtime.props_state import part_frame
+
+        D = part_frame(w, "drawer", "drawer")
+        box = w.objects["drawer"].state["tray"]
+        inside_pt = D @ np.array([box["x"][0] + 0.06, 0.02, 0.05, 1.0])
+        assert not _one(w, "inside", what="block", container="drawer")["holds"]
+        p.resetBasePositionAndOrientation(w.objects["block"].body, inside_pt[:3].tolist(), [0, 0, 0, 1],
+                                          physicsClientId=w.cid)
+        w.settle(0.5)
+        r = _one(w, "inside", what="block", container="drawer")
+        assert r["holds"] and r["value"] < box["half_y"]
+    finally:
+        w.close()

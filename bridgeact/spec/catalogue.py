@@ -49,9 +49,9 @@ FRUIT_SHAPES = ("apple", "orange", "banana")
 
 # Object-type families used in role constraints (docs/contracts.md).
 CONTAINERS = ("cup", "mug", "bowl", "basket", "bottle")
-GRASPABLE = ("block", "cup", "mug", "bowl", "bottle", "knife", "fruit", "plate")
+GRASPABLE = ("block", "cup", "mug", "bowl", "basket", "bottle", "knife", "fruit", "plate")
 ARTICULATED = ("oven", "cabinet", "drawer")
-SUPPORTS = ("plate", "bowl", "basket", "block", "cup", "mug")
+SUPPORTS = ("plate", "bowl", "basket", "drawer", "block", "cup", "mug")
 PUSHABLE = ("block", "cup", "mug", "bowl", "bottle", "fruit", "plate", "basket")
 ALL_TYPES = (
     "block", "cup", "mug", "bowl", "plate", "basket", "bottle",

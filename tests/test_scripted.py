@@ -56,3 +56,20 @@ def test_cli_embodiment_needs_the_scripted_policy(capsys):
     assert "--policy scripted" in capsys.readouterr().err
     assert main(["run", str(SCN / "press_button.yaml"), "--policy", "scripted", "--embodiment", "hand",
                  "--renderer", "tiny"]) == 0
+
+
+@pytest.mark.parametrize("op,role,what", [("place", "target", "drawer"), ("pickup", "target", "basket")])
+def test_scripted_on_a_generated_scene(op, role, what):
+    """The first generated train scene (seed 0) whose step puts `what` in `role`: placing into an open
+    drawer, picking up a basket."""
+    from bridgeact.runtime.generate.generator import generate
+    from bridgeact.runtime.scenario import load_scenario_text
+
+    for g in generate([op], 20, 0, "train"):
+        scn = load_scenario_text(g.text, g.file)
+        if scn.object(getattr(scn.steps[0], role)).type == what:
+            break
+    else:
+        pytest.fail(f"no {op} scene with a {what} as {role} in the first 20")
+    r = run_steps(scn, canonicalize(scn.steps, scn.objects), RunOptions(seed=0, policy="scripted", renderer="tiny"))
+    assert r["success"], (g.file, r["failure"], r["predicates"])

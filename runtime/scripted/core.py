@@ -217,10 +217,14 @@ def reachable(sc: ScriptContext, T: np.ndarray) -> bool:
     return any(_ik_ok(robot.ik(T, q_seed=s, iters=8)) for s in seeds)
 
 
-def choose_flip(sc: ScriptContext, T: np.ndarray, also: list[np.ndarray] | None = None) -> np.ndarray:
+def choose_flip(sc: ScriptContext, T: np.ndarray, also: list[np.ndarray] | None = None,
+                path_to: Callable[[np.ndarray], np.ndarray] | None = None) -> np.ndarray:
     """Of T and its 180° flip, the one the embodiment reaches best (Franka: IK closest to the
     home wrist; hand: closest to the current orientation). `also` are poses that must stay
-    reachable with the same flip (e.g. the end of a door arc)."""
+    reachable with the same flip (e.g. the end of a door arc). `path_to(T)`: the first pose the
+    arm moves to with T's orientation (e.g. the pregrasp); when the arm cannot track the straight move
+    there from where it is commanded now with the chosen flip (a joint runs into its limit on the
+    way) and can with the other, the other is taken."""
     cands = [T, flip(T)]
     if not sc.emb.checks_reach:
         cur = sc.robot.commanded_tcp()
@@ -237,7 +241,120 @@ def choose_flip(sc: ScriptContext, T: np.ndarray, also: list[np.ndarray] | None 
                 cost += 50.0
         if cost < best_cost:
             best, best_cost = c, cost
+    if path_to is not None:
+        other = cands[1] if best is cands[0] else cands[0]
+        if not trackable(sc, path_to(best)) and trackable(sc, path_to(other)):
+            sc.events.append("the other flip: the arm could not track the move with the first")
+            return other
     return best
+
+
+LIMIT_MARGIN_RAD = 0.03
+CARRY_Z_M = 0.25  # a move the arm cannot track straight goes up to at least this height, across, down
+
+
+def carry(sc: ScriptContext, T: np.ndarray, speed: float, held: str | None = None,
+          **kw: Any) -> Iterator[Command]:
+    """Move to T: straight when the arm can track it (`trackable`) and the `held` object's way there
+    passes no other object below its bottom; else up (to CARRY_Z_M, or over the objects in the way),
+    across there already turned to T's orientation, and down onto T."""
+    C = sc.robot.commanded_tcp()
+    over_z = over_obstacles(sc, held, C, T) if held is not None else None
+    if over_z is None and (not sc.emb.checks_reach or trackable(sc, T)):
+        yield Move(T, speed=speed, **kw)
+        return
+    h = max(C[2, 3], T[2, 3], CARRY_Z_M if over_z is None else over_z)
+    up, over = C.copy(), T.copy()
+    up[2, 3] = over[2, 3] = h
+    sc.events.append(f"carried over the top at z {h:.2f} m")
+    yield Move(up, speed=speed, blend=0.02)
+    yield Move(over, speed=speed, blend=0.02)
+    yield Move(T, speed=speed, **kw)
+
+
+def over_obstacles(sc: ScriptContext, held: str, C: np.ndarray, T: np.ndarray) -> float | None:
+    """The TCP height that carries `held` 3 cm over every other object its straight way from the TCP at C
+    to T passes (within its footprint + 3 cm, in xy), when one of them stands higher than the held
+    object's bottom on the way; else None."""
+    from bridgeact.spec import footprint_radius
+
+    b = sc.world.objects[held]
+    lo, _ = aabb(sc, held)
+    below = C[2, 3] - lo[2]  # the held object's bottom below the TCP
+    c0 = centre_xy(sc, held)
+    c1 = c0 + (T[:2, 3] - C[:2, 3])
+    reach = footprint_radius(b.spec.type, b.spec.size) + 0.03
+    t = np.linspace(0.0, 1.0, 24)[:, None]
+    path = c0 + t * (c1 - c0)
+    bottom = min(C[2, 3], T[2, 3]) - below
+    tops = []
+    for oid in sc.world.objects:
+        if oid == held:
+            continue
+        olo, ohi = sc.world.object_aabb(oid)
+        half = (ohi[:2] - olo[:2]) / 2
+        d = np.abs(path - (olo[:2] + ohi[:2]) / 2) - half  # per-axis gap to the object's box
+        if np.min(np.linalg.norm(np.maximum(d, 0.0), axis=1)) < reach and ohi[2] > bottom:
+            tops.append(float(ohi[2]))
+    return None if not tops else max(tops) + 0.03 + below
+
+
+def path_trackable(sc: ScriptContext, poses: list[np.ndarray]) -> bool:
+    """Whether the controller could follow closely spaced `poses` in order (e.g. a tilt) once at the
+    first: IK at the first from the usual starts, then each next from the last joints, off the limits."""
+    from bridgeact.runtime.robot import HOME_Q
+
+    robot = sc.world.robot
+    starts = [HOME_Q, HOME_Q + np.array([0, 0.6, 0, 0.8, 0, -0.2, 0]), HOME_Q + np.array([0, 0.3, 0, 0.3, 0, 0.8, 0])]
+    for q0 in starts:
+        res = robot.ik(poses[0], q_seed=q0, iters=8)
+        if not _ik_ok(res):
+            continue
+        q, good = res.q, True
+        for T in poses[1:]:
+            step = robot.ik(T, q_seed=q, iters=3)
+            off = np.any(step.q < robot.q_low + LIMIT_MARGIN_RAD) or np.any(step.q > robot.q_high - LIMIT_MARGIN_RAD)
+            if off or step.pos_err_m > 5e-3 or step.rot_err_rad > 0.05 or np.abs(step.q - q).max() > 0.6:
+                good = False
+                break
+            q = step.q
+        if good:
+            return True
+    return False
+
+
+def trackable(sc: ScriptContext, T_goal: np.ndarray, n: int = 12) -> bool:
+    """Whether the controller can follow the straight move (position lerp, rotation slerp) from the
+    commanded TCP to T_goal: IK along it, each step seeded with the last, keeps every joint off its
+    limits and ends on the goal (as PoseController.step tracks a Ruckig path)."""
+    from scipy.spatial.transform import Slerp
+
+    robot = sc.world.robot
+    T0 = sc.robot.commanded_tcp()
+    slerp = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([T0[:3, :3], T_goal[:3, :3]])))
+    q = robot.q_cmd.copy()
+    for k in range(1, n + 1):
+        a = k / n
+        T = np.eye(4)
+        T[:3, :3] = slerp([a]).as_matrix()[0]
+        T[:3, 3] = (1 - a) * T0[:3, 3] + a * T_goal[:3, 3]
+        res = robot.ik(T, q_seed=q, iters=3)
+        q = res.q
+        if np.any(q < robot.q_low + LIMIT_MARGIN_RAD) or np.any(q > robot.q_high - LIMIT_MARGIN_RAD):
+            return False
+    return res.pos_err_m < 5e-3 and res.rot_err_rad < 0.05
+
+
+def obstacle_boxes(sc: ScriptContext, ignore: str | tuple[str, ...]) -> list[tuple[float, float, float, float, float]]:
+    """Every other object's AABB as an upright box (cx, cy, half_x, half_y, top_z), for clearance.py."""
+    ignore = (ignore,) if isinstance(ignore, str) else ignore
+    out = []
+    for oid in sc.world.objects:
+        if oid not in ignore:
+            lo, hi = sc.world.object_aabb(oid)
+            out.append((float(lo[0] + hi[0]) / 2, float(lo[1] + hi[1]) / 2, float(hi[0] - lo[0]) / 2,
+                        float(hi[1] - lo[1]) / 2, float(hi[2])))
+    return out
 
 
 def base_frame(sc: ScriptContext, oid: str) -> np.ndarray:
@@ -277,3 +394,8 @@ def require_held(sc: ScriptContext, oid: str) -> None:
 
 def home_yaw() -> float:
     return -np.pi / 2  # the Franka's home closing axis points along −y
+
+
+def free_yaws() -> list[float]:
+    """Closing yaws to try, in order, for a top-down pose whose yaw is free: home, ±45°, 90° from it."""
+    return [home_yaw() + np.radians(a) for a in (0.0, 45.0, -45.0, 90.0)]

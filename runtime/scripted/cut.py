@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from bridgeact.runtime.scripted.core import Move, ScriptContext, ScriptFailure, aabb, base_frame, centre_xy, require_held
+from bridgeact.runtime.scripted.clearance import hand_hits
+from bridgeact.runtime.scripted.core import (Move, ScriptContext, ScriptFailure, aabb, base_frame, carry, centre_xy,
+                                             obstacle_boxes, reachable, require_held, trackable)
 from bridgeact.runtime.shapes import link_frame
 from bridgeact.spec import Step
 
@@ -21,6 +23,44 @@ from bridgeact.spec import Step
 def _rz(a: float) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+
+SLIP_M = 0.002  # the blade re-measured over the fruit when it moved this much in the hand on the way
+
+
+def _tcp_for(R_bl: np.ndarray, c: np.ndarray, edge_z: float, along: float, T_ee_bl: np.ndarray) -> np.ndarray:
+    """The TCP that puts the blade (turned to R_bl) with its edge at `along` metres from its root over the
+    fruit's centre c, at height edge_z."""
+    G = np.eye(4)
+    G[:3, :3] = R_bl
+    G[:3, 3] = np.array([c[0], c[1], edge_z]) - R_bl[:, 0] * along
+    return G @ np.linalg.inv(T_ee_bl)
+
+
+def stroke_frame(sc: ScriptContext, fruit: str, Bl: np.ndarray, T_ee_bl: np.ndarray, c: np.ndarray, bl: float,
+                 top: float, boxes: list) -> np.ndarray:
+    """The blade's orientation for the stroke: across a banana (of the two, the nearer the blade's heading
+    now), as it is held for round fruit — or, where the hand would run into a neighbour at the bottom of
+    the stroke or the arm cannot turn there from where it is (`trackable`) or reach its bottom, the next
+    of those turned 90°, -90°, 180° (where none is both clear and passes the checks, the first clear one)."""
+    yaw_now = np.arctan2(Bl[1, 0], Bl[0, 0])
+    fb = sc.world.objects[fruit]
+    if fb.state.get("shape") == "banana":  # cut across: the blade runs perpendicular to the banana
+        F = base_frame(sc, fruit)
+        ax = np.arctan2(F[1, 0], F[0, 0]) + np.pi / 2
+        yaws = sorted([ax, ax + np.pi], key=lambda a: abs((a - yaw_now + np.pi) % (2 * np.pi) - np.pi))
+    else:
+        yaws = [yaw_now + d for d in (0.0, np.pi / 2, -np.pi / 2, np.pi)]
+    frames = [_rz(y - yaw_now) @ Bl[:3, :3] for y in yaws]
+    clear = []
+    for R in frames:
+        low, high = (_tcp_for(R, c, z, 0.55 * bl, T_ee_bl) for z in (0.003, top + 0.05))
+        if hand_hits(low[:3, 3], float(np.arctan2(low[1, 1], low[0, 1])), boxes):
+            continue
+        if not sc.emb.checks_reach or (trackable(sc, high) and reachable(sc, low)):
+            return R
+        clear.append(R)  # the IK pre-check misses some reachable poses: a clear one is still worth a try
+    return (clear or frames)[0]
 
 
 def script(sc: ScriptContext, step: Step, i: int):
@@ -39,25 +79,16 @@ def script(sc: ScriptContext, step: Step, i: int):
     # Blade frame relative to the TCP (rigid grasp).
     Bl = link_frame(kb.body, kb.state["blade_link"], sc.cid)
     T_ee_bl = np.linalg.inv(sc.robot.tcp()) @ Bl
-    yaw_now = np.arctan2(Bl[1, 0], Bl[0, 0])
-    if fb.state.get("shape") == "banana":  # cut across: the blade runs perpendicular to the banana
-        F = base_frame(sc, fruit)
-        ax = np.arctan2(F[1, 0], F[0, 0]) + np.pi / 2
-        cands = [ax, ax + np.pi]
-        yaw = min(cands, key=lambda a: abs((a - yaw_now + np.pi) % (2 * np.pi) - np.pi))
-    else:
-        yaw = yaw_now
-    R_bl = _rz(yaw - yaw_now) @ Bl[:3, :3]
+    top = fhi[2]
+    R_bl = stroke_frame(sc, fruit, Bl, T_ee_bl, c, bl, top, obstacle_boxes(sc, (knife, fruit)))
     x_along = R_bl[:, 0]
     pivot = 0.55 * bl
 
-    def tcp_for(edge_z: float, shift: float = 0.0) -> np.ndarray:
-        G = np.eye(4)
-        G[:3, :3] = R_bl
-        G[:3, 3] = np.array([c[0], c[1], edge_z]) - x_along * (pivot + shift)
-        return G @ np.linalg.inv(T_ee_bl)
+    grip = {"T_ee_bl": T_ee_bl}  # the blade in the TCP frame: re-measured if the knife turned in the hand
 
-    top = fhi[2]
+    def tcp_for(edge_z: float, shift: float = 0.0) -> np.ndarray:
+        return _tcp_for(R_bl, c, edge_z, pivot + shift, grip["T_ee_bl"])
+
     pert = getattr(sc.world, "demo_perturb", None)
     if pert is not None:
         rng = pert["rng"]
@@ -67,7 +98,12 @@ def script(sc: ScriptContext, step: Step, i: int):
         yield Move(G, speed=0.5)
         pert["skip"].append((t_push, sc.world.sim_time))
         yield Move(tcp_for(top + 0.03), speed=0.3)  # the correction: up and over the centre
-    yield Move(tcp_for(top + 0.05), speed=0.5)
+    yield from carry(sc, tcp_for(top + 0.05), speed=0.5, held=knife)
+    now = np.linalg.inv(sc.robot.tcp()) @ link_frame(kb.body, kb.state["blade_link"], sc.cid)
+    if np.linalg.norm(now[:3, 3] - grip["T_ee_bl"][:3, 3]) > SLIP_M:
+        grip["T_ee_bl"] = now
+        sc.events.append("the knife moved in the hand on the way: its blade re-measured")
+        yield Move(tcp_for(top + 0.05), speed=0.3)
     yield Move(tcp_for(top + 0.015), speed=0.3)
     table = 0.003
     zs = np.linspace(top + 0.015, table, 7)[1:]

@@ -1,7 +1,8 @@
 """hang_on: thread the held mug's handle ring over the hook's peg and let it hang.
 
 The mug is turned about the vertical so the ring's hole axis lies along the peg,
-brought past the peg's tip (above the stopper), slid toward the post, lowered
+brought past the peg's tip (above the stopper; over the hook's top first when the
+straight way there runs through the hook), slid toward the post, lowered
 until the ring's top bar rests on the peg, then swung about the peg into its
 hanging pose (so it does not swing when let go), released, and the hand backs off.
 
@@ -19,9 +20,12 @@ from typing import Callable, Iterator
 import numpy as np
 
 from bridgeact.runtime.props_state import handle_turn_to_peg, peg_axis, ring_rest
-from bridgeact.runtime.scripted.core import (Gripper, Move, ScriptContext, ScriptFailure, Wait, aabb, offset, part,
-                                   require_held, rotate_about, translated)
-from bridgeact.spec import Step
+from bridgeact.runtime.scripted.core import (Gripper, Move, ScriptContext, ScriptFailure, Wait, aabb, base_frame, carry,
+                                   centre_xy, offset, part, require_held, rotate_about, translated)
+from bridgeact.spec import Step, footprint_radius
+
+
+SLIP_M = 0.002  # past the peg's tip, the ring re-measured when it is this far from where it was brought
 
 
 def _rz(a: float) -> np.ndarray:
@@ -49,12 +53,12 @@ def script(sc: ScriptContext, step: Step, i: int):
     turn = handle_turn_to_peg(sc.world, mug, hook)
     T_now = sc.robot.commanded_tcp()
     hole = (Hh @ np.array([*mb.state["hole_local"], 1.0]))[:3]
-    T_ee_hole = np.linalg.inv(sc.robot.tcp()) @ np.r_[hole, 1.0]
+    grip = {"T_ee_hole": np.linalg.inv(sc.robot.tcp()) @ np.r_[hole, 1.0]}  # the hole in the TCP frame
 
     def tcp_for(hole_goal: np.ndarray, yaw_err: float = 0.0) -> np.ndarray:
         T = T_now.copy()
         T[:3, :3] = _rz(turn + yaw_err)[:3, :3] @ T_now[:3, :3]
-        T[:3, 3] = hole_goal - T[:3, :3] @ T_ee_hole[:3]
+        T[:3, 3] = hole_goal - T[:3, :3] @ grip["T_ee_hole"][:3]
         return T
 
     # Threading height: the ring's top bar clears the tip stopper, its bottom bar the peg.
@@ -63,8 +67,17 @@ def script(sc: ScriptContext, step: Step, i: int):
     pert = getattr(sc.world, "demo_perturb", None)
     if pert is not None:
         yield from _push_off_course(sc, pert, tcp_for, tip, beyond, e, z_in, turn)
-    yield Move(tcp_for(np.array([beyond[0], beyond[1], z_in + 0.05])), speed=0.6)
+    over = over_the_hook(sc, mug, hook, beyond)
+    if over is not None:  # the straight way past the tip runs through the hook: go over its top
+        yield Move(translated(T_now, (0, 0, over - hole[2])), speed=0.5)
+        yield Move(tcp_for(np.array([beyond[0], beyond[1], over])), speed=0.6)
+    yield from carry(sc, tcp_for(np.array([beyond[0], beyond[1], z_in + 0.05])), speed=0.6)
     yield Move(tcp_for(np.array([beyond[0], beyond[1], z_in])), speed=0.4)
+    hole_now = (part(sc, mug, "handle") @ np.array([*mb.state["hole_local"], 1.0]))[:3]
+    if np.linalg.norm(hole_now - np.array([beyond[0], beyond[1], z_in])) > SLIP_M:  # the mug moved in the hand
+        grip["T_ee_hole"] = np.linalg.inv(sc.robot.tcp()) @ np.r_[hole_now, 1.0]
+        sc.events.append("the mug moved in the hand on the way: its ring re-measured")
+        yield Move(tcp_for(np.array([beyond[0], beyond[1], z_in])), speed=0.3)
     on = ring_rest(sc.world, mug, hook, axis)  # the hole's top bar presses on the peg
     yield Move(tcp_for(np.array([on[0], on[1], z_in])), speed=0.15, tol=0.008, timeout=5.0)
     yield Move(tcp_for(on), speed=0.1, tol=1.0, timeout=3.0)
@@ -88,6 +101,29 @@ def script(sc: ScriptContext, step: Step, i: int):
     yield Wait(0.5)
     if sc.world.contacts(mug, hb.body, hb.parts["peg"]) == 0:
         raise ScriptFailure(f"`{mug}` is not on the peg of `{hook}`")
+
+
+def gap_xy(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray, n: int = 24) -> float:
+    """The least distance (m) between two xy segments (sampled)."""
+    t = np.linspace(0.0, 1.0, n)[:, None]
+    pa, pb = a0[:2] + t * (a1[:2] - a0[:2]), b0[:2] + t * (b1[:2] - b0[:2])
+    return float(np.min(np.linalg.norm(pa[:, None] - pb[None], axis=2)))
+
+
+def over_the_hook(sc: ScriptContext, mug: str, hook: str, beyond: np.ndarray) -> float | None:
+    """The hole's height that carries the mug's bottom 3 cm over the hook's top, when the straight way
+    from the mug to past the peg's tip passes within the mug's reach of the post or the peg; else None."""
+    mb, hb = sc.world.objects[mug], sc.world.objects[hook]
+    P, e, L, tip = peg_axis(sc.world, hook)
+    post = base_frame(sc, hook)[:3, 3]
+    c = centre_xy(sc, mug)
+    reach = footprint_radius(mb.spec.type, mb.spec.size) + 0.03
+    path = (np.r_[c, 0.0], beyond)
+    if min(gap_xy(*path, post, post), gap_xy(*path, P[:3, 3], tip)) > reach:
+        return None
+    lo, _ = aabb(sc, mug)
+    hole = (part(sc, mug, "handle") @ np.array([*mb.state["hole_local"], 1.0]))[:3]
+    return float(aabb(sc, hook)[1][2] + 0.03 + hole[2] - lo[2])
 
 
 def _push_off_course(sc: ScriptContext, pert: dict, tcp_for: Callable[[np.ndarray, float], np.ndarray],

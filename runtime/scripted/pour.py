@@ -10,8 +10,8 @@ import math
 
 import numpy as np
 
-from bridgeact.runtime.scripted.core import (Move, ScriptContext, Wait, aabb, base_frame, centre_xy, require_held,
-                                   rotate_about, translated)
+from bridgeact.runtime.scripted.core import (Move, ScriptContext, Wait, aabb, base_frame, carry, centre_xy,
+                                   require_held, rotate_about, translated)
 from bridgeact.skills.registry import param
 from bridgeact.spec import Step
 
@@ -33,7 +33,7 @@ def script(sc: ScriptContext, step: Step, i: int):
     r_t = max(sc.world.objects[target].inner_radius, 0.03)
     # Lip over the target's inner part, high enough that the upright cup clears the rim.
     goal = np.array([*(c_t - d * 0.3 * r_t), shi[2] + tb.height + 0.012])
-    yield Move(translated(sc.robot.commanded_tcp(), goal - lip), speed=0.4)
+    yield from carry(sc, translated(sc.robot.commanded_tcp(), goal - lip), speed=0.4, held=tool)
     require_held(sc, tool)
     B = base_frame(sc, tool)
     lip = B[:3, 3] + B[:3, 2] * tb.height + np.array([*(d * R), 0.0])

@@ -1,10 +1,12 @@
-"""press: closed fingertips straight down on the cap, past the switch point, then up."""
+"""press: closed fingertips straight down on the cap, past the switch point, then up. The hand turns
+about the vertical (from the home yaw, in 45° steps) until it is clear of the objects around."""
 from __future__ import annotations
 
 import numpy as np
 
+from bridgeact.runtime.scripted.clearance import first_clear_yaw
 from bridgeact.runtime.scripted.core import (Gripper, Move, ScriptContext, ScriptFailure, Wait, base_frame, choose_flip,
-                                   home_yaw, top_down)
+                                   free_yaws, obstacle_boxes, top_down)
 from bridgeact.spec import Step
 
 
@@ -14,9 +16,11 @@ def script(sc: ScriptContext, step: Step, i: int):
     B = base_frame(sc, oid)
     top = (B @ np.array([*b.state["cap_top_local"], 1.0]))[:3]
     tip = sc.emb.tip_offset_m
-    above = choose_flip(sc, top_down(top + np.array([0, 0, 0.06 + tip]), home_yaw()))
+    z_down = top[2] + tip - b.state["travel_m"] - 0.003
+    yaw = first_clear_yaw(np.array([top[0], top[1], z_down]), free_yaws(), obstacle_boxes(sc, oid))
+    above = choose_flip(sc, top_down(top + np.array([0, 0, 0.06 + tip]), yaw))
     down = above.copy()
-    down[2, 3] = top[2] + tip - b.state["travel_m"] - 0.003
+    down[2, 3] = z_down
     yield Gripper(0.0, 0.3)
     yield Move(above, speed=1.0)
     yield Move(down, speed=0.12, tol=1.0, timeout=3.0)

@@ -1,0 +1,158 @@
+"""The generated-scene benchmark, one command: generate a split, run five configurations side by side,
+per op and for `multi`, with the failure reasons, into a results JSON (docs/generator.md).
+
+    python benchmarks/generated.py --split test --count 20 --multi-count 30 --seed 0 --jobs 2
+
+Columns (runtime/regress.py's configurations over the same scenes and seeds):
+  default     the shipped defaults (learned flow, rgbd grounder, affordance policy)
+  flow_alone  the learned flow with every hand-written aim/heading constraint off
+              (cut.aim=flow, hang_on.aim=flow, hang_on.heading=flow); mechanism constraints kept
+  keypoint    flow=keypoint (the straight-line keypoint baseline)
+  scripted    policy=scripted (the privileged demonstrator)
+  oracle      the default with grounder=oracle (simulator segmentation)
+
+Scenes with an instruction only (multi) are planned once by the default planner; a plan the planner
+refuses counts as a failure of every column ("planner: ..."). The results go to
+benchmarks/results/generated_<split>_<date>.json unless --json says otherwise.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any, Sequence
+
+ROOT = Path(__file__).resolve().parents[1]
+FLOW_ALONE = "cut.aim=flow,hang_on.aim=flow,hang_on.heading=flow"
+COLUMNS = {"default": {}, "flow_alone": {"param": FLOW_ALONE}, "keypoint": {"flow": "keypoint"},
+           "scripted": {"policy": "scripted"}, "oracle": {"grounder": "oracle"}}
+
+
+def _configs() -> list[dict[str, str]]:
+    from bridgeact.spec import RUN_DEFAULTS
+
+    base = {"policy": RUN_DEFAULTS["policy"], "grounder": RUN_DEFAULTS["grounder"], "flow": RUN_DEFAULTS["flow"],
+            "embodiment": RUN_DEFAULTS["embodiment"], "param": ""}
+    return [{**base, **over} for over in COLUMNS.values()]
+
+
+def group_of(name: str) -> str:
+    """`pour_test_s0_0003` → `pour`; `hang_on_test_s0_0001` → `hang_on`."""
+    return name.rsplit("_", 3)[0]
+
+
+def _plan_all(scns: list, planner: str | None) -> tuple[list, dict[str, str]]:
+    """(the scenes the planner could plan, {scene name: why it could not})."""
+    from bridgeact.runtime.cli import BadInput
+    from bridgeact.runtime.cli_commands import resolve_steps
+
+    ok, refused = [], {}
+    for scn in scns:
+        try:
+            resolve_steps(scn, planner)
+            ok.append(scn)
+        except BadInput as e:
+            refused[scn.name] = f"planner: {e}"
+    return ok, refused
+
+
+def summarise(reports: list[dict[str, Any]], refused: dict[str, str], seeds: int) -> dict[str, Any]:
+    """Per group and column: success, runs, failure reasons (counted)."""
+    table: dict[str, dict[str, dict[str, Any]]] = {}
+    for col, rep in zip(COLUMNS, reports):
+        for r in rep["results"]:
+            cell = table.setdefault(group_of(r["scenario"]), {}).setdefault(col, {"success": 0, "runs": 0,
+                                                                                 "failures": {}})
+            cell["runs"] += 1
+            cell["success"] += int(r["success"])
+            if r["failure"]:
+                why = f"{r['failure'].get('op', '?')}: {r['failure']['reason'][:90]}"
+                cell["failures"][why] = cell["failures"].get(why, 0) + 1
+        for name, why in refused.items():
+            cell = table.setdefault(group_of(name), {}).setdefault(col, {"success": 0, "runs": 0, "failures": {}})
+            cell["runs"] += seeds
+            cell["failures"][why[:100]] = cell["failures"].get(why[:100], 0) + seeds
+    return table
+
+
+def format_table(table: dict[str, Any]) -> str:
+    w = 12
+    rows = [f"{'op':<10}" + "".join(f"{c:>{w}}" for c in COLUMNS), "-" * (10 + w * len(COLUMNS))]
+    tot = {c: [0, 0] for c in COLUMNS}
+    for g in sorted(table, key=lambda g: (g == "multi", g)):
+        cells = []
+        for c in COLUMNS:
+            s = table[g].get(c, {"success": 0, "runs": 0})
+            tot[c][0] += s["success"]
+            tot[c][1] += s["runs"]
+            cells.append(f"{s['success']}/{s['runs']}")
+        rows.append(f"{g:<10}" + "".join(f"{x:>{w}}" for x in cells))
+    rows += ["-" * (10 + w * len(COLUMNS)), f"{'total':<10}" + "".join(f"{f'{a}/{b}':>{w}}" for a, b in tot.values())]
+    for g in sorted(table):
+        for c in COLUMNS:
+            for why, n in sorted(table[g].get(c, {}).get("failures", {}).items(), key=lambda x: -x[1]):
+                rows.append(f"  {g} [{c}] {n}x {why}")
+    return "\n".join(rows)
+
+
+def _commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True,
+                              check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--split", required=True, choices=("train", "test"))
+    ap.add_argument("--count", type=int, default=20, help="scenes per op (default 20)")
+    ap.add_argument("--multi-count", type=int, default=30, help="multi tasks (default 30; 0: none)")
+    ap.add_argument("--seed", type=int, default=0, help="generator seed")
+    ap.add_argument("--ops", default="all", help="ops to generate (default all: the ten)")
+    ap.add_argument("--seeds", type=int, default=1, help="run seeds per scene (default 1)")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--scenes", default=None, help="keep the generated scenes in this folder (default: a temp one)")
+    ap.add_argument("--json", default=None,
+                    help="results file (default benchmarks/results/generated_<split>_<date>.json)")
+    a = ap.parse_args(argv)
+    from bridgeact.runtime.generate.cli import main as generate
+    from bridgeact.runtime.regress import collect, compare
+    from bridgeact.runtime.scenario import load_scenario
+    from bridgeact.runtime.cli_commands import resolve_steps
+
+    tmp = None if a.scenes else tempfile.TemporaryDirectory(prefix="bridgeact_generated_")
+    out = Path(a.scenes or tmp.name)
+    common = ["--count", "--seed", str(a.seed), "--split", a.split, "--out", str(out), "--quiet"]
+    rc = generate(["--ops", a.ops, *common[:1], str(a.count), *common[1:]])
+    if rc == 0 and a.multi_count > 0:
+        rc = generate(["--ops", "multi", *common[:1], str(a.multi_count), *common[1:]])
+    if rc:
+        return rc
+    scns = [load_scenario(p) for p in collect([str(out)])]
+    planned, refused = _plan_all(scns, None)
+    reports = compare(planned, a.seeds, a.jobs, _configs(), None, resolve_steps)
+    table = summarise(reports, refused, a.seeds)
+    date = dt.date.today().isoformat()
+    path = Path(a.json) if a.json else ROOT / "benchmarks" / "results" / f"generated_{a.split}_{date}.json"
+    doc = {"benchmark": "generated", "date": date, "code": _commit(), "command": " ".join(sys.argv),
+           "generator": {"split": a.split, "seed": a.seed, "ops": a.ops, "count": a.count,
+                         "multi_count": a.multi_count},
+           "seeds": a.seeds, "columns": {c: cfg for c, cfg in zip(COLUMNS, _configs())}, "table": table,
+           "runs": {c: rep["results"] for c, rep in zip(COLUMNS, reports)}, "planner_refused": refused}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(doc, indent=1) + "\n")
+    print(format_table(table))
+    print(f"\nresults: {path}")
+    if tmp is not None:
+        tmp.cleanup()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(ROOT))
+    sys.exit(main())

@@ -277,3 +277,26 @@ def test_hand_clearance():
     assert not hand_hits(pos, 0.0, [beside])  # turned 90°: 4 cm half width across
     assert not hand_hits(pos, -math.pi / 2, [(0.5, 0.15, 0.04, 0.04, 0.02)])  # low: under the palm
     assert first_clear_yaw(pos, [-math.pi / 2, -math.pi / 4, 0.0], [beside]) in (-math.pi / 4, 0.0)
+
+
+def test_benchmark_table_per_op_and_column():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("generated_bench", Path(__file__).resolve().parents[1]
+                                                  / "benchmarks" / "generated.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    assert bench.group_of("hang_on_test_s0_0003") == "hang_on" and bench.group_of("multi_train_s2_0010") == "multi"
+    assert len(bench._configs()) == len(bench.COLUMNS) == 5
+    assert bench._configs()[1]["param"] == "cut.aim=flow,hang_on.aim=flow,hang_on.heading=flow"
+
+    def run(name, ok, why=""):
+        return {"scenario": name, "success": ok, "failure": None if ok else {"op": "pour", "reason": why}}
+
+    reports = [{"results": [run("pour_test_s0_0000", True), run("pour_test_s0_0001", False, "spilled")]}
+               for _ in bench.COLUMNS]
+    table = bench.summarise(reports, {"multi_test_s0_0000": "planner: refused"}, seeds=1)
+    assert table["pour"]["scripted"] == {"success": 1, "runs": 2, "failures": {"pour: spilled": 1}}
+    assert table["multi"]["default"]["runs"] == 1 and table["multi"]["oracle"]["success"] == 0
+    text = bench.format_table(table)
+    assert "pour" in text and "1/2" in text and "planner: refused" in text

@@ -1,10 +1,10 @@
-"""Plan validation and canonicalisation (CONTRACTS §2).
+"""Plan validation and canonicalisation (docs/contracts.md §2).
 
 A plan is data: a list of steps `{op, target, tool?, region?, params?, target_phrase?, tool_phrase?}`
 (the phrases: the user's words naming each role's object, resolved by the grounder). It is
 checked against the skill registry and the scene's objects, never executed as
 code. `validate_steps` raises `PlanError` naming the key path (`steps[1].tool`)
-and the fix; `canonicalize` inserts the grasps that CONTRACTS §2 requires.
+and the fix; `canonicalize` inserts the grasps that docs/contracts.md §2 requires.
 """
 from __future__ import annotations
 
@@ -202,7 +202,7 @@ def _grasp_for(oid: str, objects: Sequence[ObjectSpec], region: str | None, phra
 
 
 def canonicalize(steps: Iterable[Step], objects: Sequence[ObjectSpec]) -> list[Step]:
-    """Insert missing grasps (CONTRACTS §2) and drop redundant ones.
+    """Insert missing grasps (docs/contracts.md §2) and drop redundant ones.
 
     Tracks what is in the gripper: `grasp X` holds X; ops with `releases`
     empty the hand. An op whose `holds` role is not in hand gets

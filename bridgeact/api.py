@@ -27,7 +27,7 @@ __all__ = ["PlanResult", "RunResult", "plan", "run_scenario"]
 
 @dataclass(frozen=True)
 class RunResult:
-    """One run's result; `data` is the result JSON's content (CONTRACTS §4)."""
+    """One run's result; `data` is the result JSON's content (docs/contracts.md §4)."""
 
     data: dict[str, Any]
 

@@ -54,19 +54,20 @@ class ModelConfig:
     d_cond: int = 128
     # Each query's offset from the centroid of its own role's queries (q - mean(Q_tool) for tool rows),
     # Fourier-embedded and added to C through a zero-initialised linear layer: the lever arm a rigid
-    # turn needs (Δq_i = t + ω × (q_i - c)). Off in checkpoints before stage 5; zero-init → warm start.
+    # turn needs (Δq_i = t + ω × (q_i - c)). On in every shipped checkpoint; zero-init, so --init can warm-start
+    # a model without it.
     role_offset: bool = False
     # Each query's view of the other role's queries (`flow.model.network.CrossRole`): relative positions
     # and conditions of the other role, max-pooled, added to C through a zero-initialised layer (a warm
-    # start computes the same C). Off in checkpoints before stage 16.
+    # start computes the same C). Off in every shipped checkpoint.
     cross_role: bool = False
     cross_dim: int = 64
     # Origin of the network's local frame (`flow.dataset.local_frame`; its axes: `axes` below):
-    # "queries" — the centroid of all queries (checkpoints before stage 22); "target" — the centroid of
+    # "queries" — the centroid of all queries (every shipped checkpoint); "target" — the centroid of
     # the target-role queries, so a tool query's input position is its offset from the target and the
     # approach toward the target is a function of the input (falls back to all queries without a target).
     frame: str = "queries"
-    # Axes of that frame (`flow.dataset.local_axes`): "world" (every checkpoint before stage 37) or
+    # Axes of that frame (`flow.dataset.local_axes`): "world" (every shipped checkpoint) or
     # "target" — turned about the vertical so x lies along the target queries' principal horizontal axis
     # (a hook's peg), for a specialist whose tool must be turned against the target's direction
     axes: str = "world"

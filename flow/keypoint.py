@@ -5,7 +5,7 @@ point, contact point, goal point) computed from the grounded query points and
 the op's parameters alone, and moves the rigid set of manipulated queries along
 straight segments between them over the T frames of the horizon (pour adds a
 tilt about the lip at the last frame). It is the comparison baseline for the
-flow model and the default motion source until the shipped checkpoint lands.
+flow model.
 Frames: world, metres; the robot base is at the origin.
 """
 from __future__ import annotations

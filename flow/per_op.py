@@ -2,7 +2,7 @@
 
 A specialist checkpoint can answer the ops it is better at while one general model answers the rest:
 
-    --flow per_op:cut=flow/weights/stage25_guided.safetensors                 # the rest: `diffusion`
+    --flow per_op:cut=flow/weights/cut_guided.safetensors                     # the rest: `diffusion`
     --flow per_op:default=runs/p.safetensors,hang_on=keypoint,cut=runs/c.safetensors
 
 Each route is a flow name or a checkpoint path (its own embedded config), optionally with options of its
@@ -11,8 +11,8 @@ own after `@` (commas separate the routes):
     --flow per_op:cut=runs/c.safetensors@guidance=1.2@n_samples=8,hang_on=keypoint
 
 Members are built on the first query of their op, so a run loads only what its plan uses. The shipped `diffusion`
-flow is itself one of these: the stage-10 checkpoint for every op, the stage-25 guided checkpoint for
-cut and the stage-27 hang_on specialist (`SHIPPED_ROUTES`; docs/flow-model.md). Every predictor option given to the shipped flow
+flow is itself one of these: the general checkpoint for every op, the cut checkpoint with target guidance for
+cut and the hang_on specialist for hang_on (`SHIPPED_ROUTES`; docs/flow-model.md). Every predictor option given to the shipped flow
 (`diffusion:n_samples=8`) goes to each of its members.
 """
 from __future__ import annotations
@@ -25,11 +25,11 @@ from bridgeact.flow.base import (SHIPPED_CHECKPOINT, FlowPredictor, FlowQuery, m
                        unknown_options)
 from bridgeact.spec.ops import AFFORDANCES
 
-# the shipped default: SHIPPED_CHECKPOINT (stage 10) for every op but these; cut: stage 25, its embedded
-# config target guidance w 1.4, M 8; hang_on: stage 27 (the hang_on specialist), its embedded config the
-# medoid of M 4 samples
-SHIPPED_ROUTES = {"cut": SHIPPED_CHECKPOINT.parent / "stage25_guided.safetensors",
-                  "hang_on": SHIPPED_CHECKPOINT.parent / "stage27_hang_on.safetensors"}
+# the shipped default: SHIPPED_CHECKPOINT (the general flow) for every op but these; cut: the cut model
+# trained with target dropout, its embedded config target guidance w 1.4, M 8; hang_on: the hang_on
+# specialist, its embedded config the medoid of M 4 samples
+SHIPPED_ROUTES = {"cut": SHIPPED_CHECKPOINT.parent / "cut_guided.safetensors",
+                  "hang_on": SHIPPED_CHECKPOINT.parent / "hang_on_specialist.safetensors"}
 
 
 class PerOpFlow(FlowPredictor):
@@ -97,7 +97,7 @@ def check_route(op: str, route: Any) -> None:
 
 
 def shipped_flow(**member_options: Any) -> PerOpFlow:
-    """The default learned flow (`--flow diffusion`): stage 10, with the stage-25 guided model for cut and the
-    stage-27 specialist for hang_on."""
+    """The default learned flow (`--flow diffusion`): the general checkpoint, with the guided cut model for cut and
+    the hang_on specialist for hang_on."""
     return PerOpFlow(str(SHIPPED_CHECKPOINT), _member_options=member_options,
                      **{op: str(p) for op, p in SHIPPED_ROUTES.items()})

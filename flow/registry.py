@@ -12,8 +12,9 @@ FLOWS: Registry[Callable[..., Any]] = Registry("flow")
 FLOWS.register("keypoint", "bridgeact.flow.keypoint:KeypointFlow",
                help="the straight-line keypoint baseline (hand-written keypoints per op, no learning)")
 FLOWS.register("diffusion", "bridgeact.flow.model.predictor:DiffusionFlow",
-               help="the shipped learned flow (flow/weights/bridgeact_flow.safetensors, a specialist for cut "
-                    "and for hang_on); a checkpoint path (*.safetensors) is this model with that checkpoint")
+               help="the shipped learned flow (flow/weights/bridgeact_flow.safetensors, with cut_guided.safetensors "
+                    "for cut and hang_on_specialist.safetensors for hang_on); a checkpoint path (*.safetensors) is "
+                    "this model with that checkpoint")
 FLOWS.register("per_op", "bridgeact.flow.per_op:PerOpFlow",
                help="a predictor per op: per_op:OP=NAME_OR_PATH[@key=value...],... (default=… for the rest)")
 

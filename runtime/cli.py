@@ -1,4 +1,4 @@
-"""`bridgeact` command line (CONTRACTS §3; reference: docs/cli.md).
+"""`bridgeact` command line (docs/contracts.md §3; reference: docs/cli.md).
 
 Heavy modules (pybullet, torch, transformers, open3d) are imported inside the commands, so every
 `--help` is instant. Options are spellings of one run configuration (runtime/run_config.py: a YAML
@@ -22,7 +22,7 @@ from bridgeact.spec.registry import Registry
 
 GROUNDERS = GROUNDER_REGISTRY.names()
 FLOWS = FLOW_REGISTRY.names()
-DEFAULT_FLOW = RUN_DEFAULTS["flow"]  # CONTRACTS §3: the shipped checkpoint; `keypoint` is the baseline
+DEFAULT_FLOW = RUN_DEFAULTS["flow"]  # docs/contracts.md §3: the shipped learned flow; `keypoint` is the baseline
 EMBODIMENTS = ("franka", "hand")
 RENDERERS = ("auto", "egl", "tiny")
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 70

@@ -2,7 +2,7 @@
 
 Ticks the tree at a fixed rate (default 20 Hz) while physics runs at 240 Hz
 between ticks. The whole plan is wrapped in a sim-time timeout from the
-scenario's `limits.time_s`. The result JSON (CONTRACTS §4) is produced also
+scenario's `limits.time_s`. The result JSON (docs/contracts.md §4) is produced also
 when a step fails, an exception escapes a behaviour, or the run is
 interrupted. Stop signals are taken between ticks (`STOP`): while the tree runs, SIGINT
 (and SIGTERM, when the caller asks for it) only sets a flag that the loop reads before the
@@ -33,7 +33,7 @@ class RunOptions:
     seed: int = 0
     policy: str = RUN_DEFAULTS["policy"]
     grounder: str = RUN_DEFAULTS["grounder"]
-    flow: str = RUN_DEFAULTS["flow"]  # the shipped checkpoint (CONTRACTS §3); "keypoint" is the baseline
+    flow: str = RUN_DEFAULTS["flow"]  # the shipped learned flow (docs/contracts.md §3); "keypoint" is the baseline
     tick_hz: float = 20.0
     rerun: str | None = None
     renderer: str = RUN_DEFAULTS["renderer"]
@@ -273,7 +273,7 @@ def _finish(run: _Run, scn: Scenario, result: dict[str, Any], interrupted: str |
 
 
 def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, Any]:
-    """Build the world, run the plan, evaluate the predicates → result dict (CONTRACTS §4). A stop signal
+    """Build the world, run the plan, evaluate the predicates → result dict (docs/contracts.md §4). A stop signal
     before the first tick gives a result too (no step run, `interrupted`)."""
     if opts.params:
         from bridgeact.agent.plan import with_params

@@ -1,4 +1,4 @@
-"""Success predicates (CONTRACTS §1), evaluated on simulator state at the end.
+"""Success predicates (docs/contracts.md §1), evaluated on simulator state at the end.
 
 Each returns (value, holds): `value` is the measured quantity reported in the
 result JSON (metres, degrees, fraction, or 0/1 for booleans).

@@ -1,4 +1,4 @@
-"""Regression runner: scenario files × seeds → success table + CONTRACTS §4 JSON.
+"""Regression runner: scenario files × seeds → success table + the regress JSON of docs/contracts.md §5.
 
 `compare()` runs several configurations (the base options plus `--also` variants, e.g. `flow=keypoint`,
 `policy=scripted`) over the same scenarios and seeds, one task per run on a `bridgeact.parallel`
@@ -296,7 +296,7 @@ def _signals_held() -> Iterator[None]:
 
 def finish(reports: list[dict[str, Any]], json_path: str | None, total: int, extra: dict[str, Any] | None = None,
            interrupted_code: int = 130) -> int:
-    """Write the report JSON (CONTRACTS §4 keys of the base configuration, the variants under "compare",
+    """Write the report JSON (docs/contracts.md §5: the keys of the base configuration, the variants under "compare",
     then `extra`), print the table → exit code: 0 every run succeeded, 1 any failed, `interrupted_code`
     (128 + the signal) interrupted. `total`: the runs asked for."""
     obj = {**reports[0], **({"compare": reports[1:]} if len(reports) > 1 else {}), **(extra or {})}

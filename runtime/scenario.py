@@ -1,4 +1,4 @@
-"""Scenario YAML loader and validator (CONTRACTS §1; reference: docs/scenarios.md, schema:
+"""Scenario YAML loader and validator (docs/contracts.md §1; reference: docs/scenarios.md, schema:
 docs/scenario.schema.json).
 
 `load_scenario(path)` reads a regular file of at most 256 KiB, bounds its nesting and alias expansion

@@ -16,8 +16,8 @@ def moved_hand(ctx: SkillContext, state: StepState, step: Step, sign: float, dis
     if ctx.robot.gripper_width() < 0.003:
         return f"lost the {step.target} handle"
     if ctx.objects[step.target].type == "drawer":
-        # 90 %: the 80 % rule let a learned flow, which closes the loop in small steps, stop 12 cm out of
-        # 15 — 0.58 of the travel where 0.6 was asked
+        # 90 %: a learned flow closes the loop in small steps, and at 80 % it stops 12 cm out of 15, 0.58 of
+        # the travel where open_drawer asks 0.6
         if d >= 0.9 * dist or (state.blocked and d >= 0.5 * dist):
             return None
         return f"hand moved {d * 100:.1f} cm and still moves freely, need {90 * dist:.1f} cm or the stop"

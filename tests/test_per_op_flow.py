@@ -54,7 +54,7 @@ def test_bad_routes_are_named():
     assert "_member_options" not in flow_option_names("per_op")
 
 
-def test_shipped_flow_is_stage10_with_the_guided_cut_model_and_the_hang_on_specialist():
+def test_shipped_flow_is_the_general_model_with_the_guided_cut_model_and_the_hang_on_specialist():
     f = make_flow("diffusion")
     assert isinstance(f, PerOpFlow)
     assert f.spec_for("pour") == str(SHIPPED_CHECKPOINT) and f.spec_for("cut") == str(SHIPPED_ROUTES["cut"])
@@ -78,8 +78,8 @@ def test_cli_checks_per_op_routes():
         _flow_name("per_op:cutt=keypoint")
     with pytest.raises(BadInput, match="route cut=nope.safetensors"):
         _flow_name("per_op:cut=nope.safetensors")
-    cfg = {"policy": "affordance", "flow": "per_op:cut=flow/weights/stage25_guided.safetensors,default=keypoint"}
-    assert label(cfg) == "policy=affordance flow=per_op:cut=stage25_guided.safetensors,default=keypoint"
+    cfg = {"policy": "affordance", "flow": "per_op:cut=flow/weights/cut_guided.safetensors,default=keypoint"}
+    assert label(cfg) == "policy=affordance flow=per_op:cut=cut_guided.safetensors,default=keypoint"
 
 
 def test_routes_take_options_of_their_own(tiny_ckpt):

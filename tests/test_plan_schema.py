@@ -1,4 +1,4 @@
-"""Plan schema validation and canonicalisation (CONTRACTS §2)."""
+"""Plan schema validation and canonicalisation (docs/contracts.md §2)."""
 from __future__ import annotations
 
 import pytest

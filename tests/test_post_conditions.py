@@ -104,7 +104,7 @@ def test_cut_goes_through_to_the_support_plane():
         ctx.robot.T[:3, 3] = [0.5, 0.0, z]
         return check()
 
-    assert "blade at" in blade_at(need + 0.003)  # would pass the old rule (lowest seen point + 1.2 cm)
+    assert "blade at" in blade_at(need + 0.003)  # would pass the fallback (lowest seen point + 1.2 cm)
     assert blade_at(need - 0.001) is None
     state.support_z = None  # no plane seen: the fruit's lowest seen point + 1.2 cm
     assert blade_at(0.025) is None

@@ -1,4 +1,4 @@
-"""Success predicates of CONTRACTS §1 added with the full catalogue: each positive and negative,
+"""Success predicates of docs/contracts.md §1 added with the full catalogue: each positive and negative,
 with the value reported in the result JSON."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Planner registry: instruction → validated, canonical plan (CONTRACTS §2).
+"""Planner registry: instruction → validated, canonical plan (docs/contracts.md §2).
 
 Names: `rules` (lexicon baseline), `smollm2` (embedded default, offline),
 `hf:<path>` (any local transformers causal LM), `openai:<model>` (an

@@ -1,6 +1,6 @@
 """Word lists shared by the instruction analyser (agent/planners/parse.py).
 
-Nothing here knows the scene: nouns map to object types (CONTRACTS §1 catalogue)
+Nothing here knows the scene: nouns map to object types (the catalogue of docs/contracts.md §1)
 or fruit shapes, verbs map to the ops of the skill registry in preference order.
 The rules baseline decides by these lists alone; the LLM backends use them to
 build role-valid candidates, and (with `verb_constraints`) to prune them.

@@ -4,7 +4,7 @@ A diagnostic for comparing flow predictors on cut: success counts over 30 seeds 
 3 %, the aim is continuous. It reads simulator poses through `RunOptions.on_tick` (privileged, a
 measurement only; the policy under test never sees it):
 
-    python benchmarks/flow/cut_aim.py --flow diffusion --flow runs/c13a/p.safetensors \
+    python benchmarks/flow/cut_aim.py --flow diffusion --flow per_op:cut=runs/c.safetensors \
         --scenario scenarios/cut_fruit.yaml --seeds 30 --jobs 2 --json out/cut_aim.json --png out/cut_aim.png
 
 Per run: the signed distance of the fruit's centre from the blade plane (the blade link's y axis) at

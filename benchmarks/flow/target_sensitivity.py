@@ -16,7 +16,7 @@ episode folders' meta.json `skip` windows), how much of the demonstrated horizon
 prediction makes (`--episodes` folder).
 
   python benchmarks/flow/target_sensitivity.py --data data/c12/ds --episodes data/c12/ep --op cut \
-      --checkpoint stage10=runs/flow10/p10.safetensors --checkpoint new=runs/x.safetensors --json out.json
+      --checkpoint shipped=flow/weights/bridgeact_flow.safetensors --checkpoint new=runs/x.safetensors --json out.json
 """
 from __future__ import annotations
 

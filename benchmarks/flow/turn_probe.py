@@ -17,8 +17,8 @@ Two measures for hang_on (issue 6), whose mug must be turned so the handle lies 
    +`--rotate-deg` about the vertical through their centroid (`flow.augment.turn_tool`). A model that
    reads the turn from how the tool sits against the target changes its prediction by −rotate-deg.
 
-    python benchmarks/flow/turn_probe.py --flow per_op:hang_on=runs/h11/p.safetensors --seeds 10 --jobs 2 \\
-        --save out/loop.pkl --checkpoint s27=runs/h11/p.safetensors --data data/h11/ds --json out/turn_probe.json
+    python benchmarks/flow/turn_probe.py --flow diffusion --seeds 10 --jobs 2 --save out/loop.pkl \\
+        --checkpoint specialist=flow/weights/hang_on_specialist.safetensors --data data/h11/ds --json out/turn_probe.json
 """
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 # Benchmark scenes: objects only (id, type, colour, fruit shape). Types from
-# skills.registry.ALL_TYPES; colours are CONTRACTS §1 named colours.
+# skills.registry.ALL_TYPES; colours are the named colours of docs/contracts.md §1.
 kitchen:
   - {id: red_cup, type: cup, color: red}
   - {id: blue_cup, type: cup, color: blue}

@@ -154,8 +154,8 @@ def along_peg(hole: np.ndarray, P: Peg) -> tuple[float, float]:
     return s, float(np.linalg.norm(rel[:2] - s * P.direction[:2]))
 
 
-# the hole's centre at least this far in from the seen tip: past the 1 cm stopper (the ring's bar, 1 cm wide, lands
-# on the peg just inside it). 1.2 cm until session 17; 0.9 cm: hang_mug 77/90 against 70/90 (seeds 0–89, RingOntoPeg)
+# the hole's centre at least this far in from the seen tip: the ring's bar (1 cm wide) then lands on the peg at the
+# 1 cm stopper's inner face (the seen tip sits a few mm inside the true one), so the mug drops onto the peg and hangs
 STOPPER_CLEAR_M = 0.009
 THREAD_TURN_DEG = 35.0  # the ring's hole axis at most this far from the peg's
 

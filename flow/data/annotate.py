@@ -1,4 +1,4 @@
-"""Stage 1 — task annotation: (op, tool, target) → the textual template the model reads.
+"""Step 1 of the data pipeline — task annotation: (op, tool, target) → the textual template the model reads.
 
 `MetadataAnnotator` reads the roles from meta.json (our recordings, or any
 dataset with annotations). `VLMAnnotator` is the hook for unannotated videos:

@@ -1,4 +1,4 @@
-"""Stage 3 — lifting 2D tracks to 3D and cleaning them.
+"""Step 3 of the data pipeline — lifting 2D tracks to 3D and cleaning them.
 
 - `lift`: pixel + depth + K + T_world_cam → world points (camera motion is removed
   by the per-frame pose; without poses see `estimate_poses`);

@@ -11,9 +11,6 @@ Rule, from each clip's own points (no simulator state):
 - pour: the tool rows turn > `min_turn_deg` over the clip, about an axis whose horizontal part
   points against z × d (d: horizontal direction from the tool's centre to the target's, frame 0) —
   tipping the opening away from the target.
-
-Cut's lift out of the fruit was tried the same way (tool by the fruit, low, rising ≥ 1 cm after its
-lowest frame: 158 of 3,011 cut clips) and is not kept: fine-tuned without them, cut stayed at 2/10.
 """
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Stage 2 — masks and 2D point tracking (pluggable).
+"""Step 2 of the data pipeline — masks and 2D point tracking (pluggable).
 
 Segmenter: `masks(ep, i) -> (H, W) uint8` instance ids (values as in
 meta["instances"]). `given` reads the episode's mask/ folder; a SAM-style

@@ -1,4 +1,4 @@
-"""Policy `scripted`: the privileged demonstrator (CONTRACTS §3).
+"""Policy `scripted`: the privileged demonstrator (docs/contracts.md §3).
 
 Reads simulator state (object poses, part frames, joint states) and performs
 each op of the canonical plan with one script per op (runtime/scripted/<op>.py),

@@ -180,37 +180,60 @@ def main(argv: Sequence[str] | None = None) -> int:
     return run(build_parser().parse_args(argv))
 
 
-def run(a: Any) -> int:
-    """Score per parsed `bridgeact eval-flow` arguments (flow/evaluate_args.py)."""
+class _BadInput(Exception):
+    """A missing file, an unknown baseline or an empty split: one line on stderr, exit 2."""
 
-    from bridgeact.flow.base import make_flow
-    from bridgeact.flow.model.checkpoint import load_checkpoint
-    from bridgeact.flow.model.predictor import DiffusionFlow
 
+def _log(msg: str) -> None:
+    print(f"[eval-flow] {msg}", file=sys.stderr, flush=True)
+
+
+def _baselines(a: Any) -> list[str]:
     for p, what in ((a.checkpoint, "--checkpoint"), (os.path.join(a.data, "manifest.json"), "--data")):
         if not os.path.exists(p):
-            print(f"error: {what}: {p} does not exist", file=sys.stderr)
-            return 2
+            raise _BadInput(f"{what}: {p} does not exist")
     baselines = [b for b in a.baselines.split(",") if b]
     unknown = sorted(set(baselines) - {"zero", "keypoint", "cvae"})
     if unknown:
-        print(f"error: unknown baseline(s) {', '.join(unknown)}; known: zero, keypoint, cvae", file=sys.stderr)
-        return 2
-    torch.set_num_threads(max(1, a.threads))
-    t_start = time.time()
-    samples = load_split(a.data, a.split, a.limit)
-    if not samples:
-        print(f"error: no samples in split `{a.split}` of {a.data}", file=sys.stderr)
-        return 2
-    net, cfg, info = load_checkpoint(a.checkpoint)
-    model = DiffusionFlow(net=net, cfg=cfg, sample_steps=a.sample_steps)
-    log = lambda msg: print(f"[eval-flow] {msg}", file=sys.stderr, flush=True)  # noqa: E731
-    log(f"{len(samples)} held-out samples from {a.data} ({a.split}); model {a.checkpoint} step {info['step']}")
+        raise _BadInput(f"unknown baseline(s) {', '.join(unknown)}; known: zero, keypoint, cvae")
+    return baselines
 
-    rows: dict[str, list[dict[str, float]]] = {}
-    t = time.time()
-    rows["model"] = score(model, samples, a.samples, a.seed)
-    log(f"model: {summarise(rows['model'])['ade_cm']:.3f} cm [{time.time() - t:.1f} s]")
+
+def _cvae(a: Any, cfg: Any) -> tuple[Any, Any, dict[str, Any]]:
+    """The CVAE baseline: trained here when --train-data is given, else loaded from --cvae-checkpoint
+    → (net, its config, info)."""
+    from bridgeact.flow.cvae import load_cvae, save_cvae, train_cvae
+
+    train_root = a.train_data or ""  # trained only when asked (--train-data), never because a folder exists
+    if a.cvae_steps > 0 and train_root:
+        if not os.path.exists(os.path.join(train_root, "manifest.json")):
+            raise _BadInput(f"--train-data: {train_root} has no manifest.json")
+        _log(f"cvae: training {a.cvae_steps} steps (at most {a.cvae_minutes:g} min) on {train_root}")
+        from bridgeact.flow.dataset import FlowDataset
+
+        train_set = FlowDataset(train_root, "train")
+        t = time.time()
+        cvae_net, cinfo = train_cvae(cfg, train_set, a.cvae_steps, beta=a.cvae_beta, seed=a.seed,
+                                     max_seconds=a.cvae_minutes * 60)
+        cinfo.update({"source": f"trained in this run on {train_root} (train split, {len(train_set)} samples)",
+                      "train_samples": len(train_set)})
+        _log(f"cvae trained: {cinfo['steps']} steps in {time.time() - t:.0f} s")
+        if a.cvae_out:
+            save_cvae(a.cvae_out, cvae_net, cfg, cinfo)
+        return cvae_net, cfg, cinfo
+    if not os.path.exists(a.cvae_checkpoint):
+        raise _BadInput(f"no --cvae-checkpoint {a.cvae_checkpoint} (or train one: --train-data DIR)")
+    _log(f"cvae: loading {a.cvae_checkpoint} (--train-data DIR trains one in this run instead)")
+    cvae_net, cvae_cfg, cinfo = load_cvae(a.cvae_checkpoint)
+    cinfo["source"] = f"loaded {a.cvae_checkpoint} ({cinfo.get('source', '')})"
+    return cvae_net, cvae_cfg, cinfo
+
+
+def _score_baselines(a: Any, baselines: Sequence[str], model: Any, cfg: Any, samples: Sequence[dict[str, Any]],
+                     rows: dict[str, list[dict[str, float]]]) -> dict[str, Any]:
+    """Each baseline's rows into `rows` → extras (the CVAE's training or loading info)."""
+    from bridgeact.flow.base import make_flow
+
     extras: dict[str, Any] = {}
     horizon = cfg.model.horizon
     if "zero" in baselines:
@@ -218,36 +241,19 @@ def run(a: Any) -> int:
     if "keypoint" in baselines:
         rows["keypoint"] = score(make_flow("keypoint", horizon=horizon), samples, 1)
     if "cvae" in baselines:
-        from bridgeact.flow.cvae import CVAEFlow, load_cvae, save_cvae, train_cvae
+        from bridgeact.flow.cvae import CVAEFlow
 
-        train_root = a.train_data or ""  # trained only when asked (--train-data), never because a folder exists
-        if a.cvae_steps > 0 and train_root:
-            if not os.path.exists(os.path.join(train_root, "manifest.json")):
-                print(f"error: --train-data: {train_root} has no manifest.json", file=sys.stderr)
-                return 2
-            log(f"cvae: training {a.cvae_steps} steps (at most {a.cvae_minutes:g} min) on {train_root}")
-            from bridgeact.flow.dataset import FlowDataset
-
-            train_set = FlowDataset(train_root, "train")
-            t = time.time()
-            cvae_net, cinfo = train_cvae(cfg, train_set, a.cvae_steps, beta=a.cvae_beta, seed=a.seed,
-                                         max_seconds=a.cvae_minutes * 60)
-            cinfo.update({"source": f"trained in this run on {train_root} (train split, {len(train_set)} samples)",
-                          "train_samples": len(train_set)})
-            log(f"cvae trained: {cinfo['steps']} steps in {time.time() - t:.0f} s")
-            if a.cvae_out:
-                save_cvae(a.cvae_out, cvae_net, cfg, cinfo)
-            cvae_cfg = cfg
-        else:
-            if not os.path.exists(a.cvae_checkpoint):
-                print(f"error: no --cvae-checkpoint {a.cvae_checkpoint} (or train one: --train-data DIR)",
-                      file=sys.stderr)
-                return 2
-            log(f"cvae: loading {a.cvae_checkpoint} (--train-data DIR trains one in this run instead)")
-            cvae_net, cvae_cfg, cinfo = load_cvae(a.cvae_checkpoint)
-            cinfo["source"] = f"loaded {a.cvae_checkpoint} ({cinfo.get('source', '')})"
+        cvae_net, cvae_cfg, cinfo = _cvae(a, cfg)
         extras["cvae"] = cinfo
         rows["cvae"] = score(CVAEFlow(cvae_net, cvae_cfg, text_encoder=model.text), samples, a.samples, a.seed)
+    return extras
+
+
+def _ablations(a: Any, model: Any, samples: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Each --ablation NAME=CKPT scored like the model, with its per-op ADE."""
+    from bridgeact.flow.model.checkpoint import load_checkpoint
+    from bridgeact.flow.model.predictor import DiffusionFlow
+
     ablations: dict[str, Any] = {}
     for spec in a.ablation:
         name, _, path = spec.partition("=")
@@ -258,21 +264,77 @@ def run(a: Any) -> int:
                            "fusion": acfg.model.fusion, "motion_weighting": acfg.loss.motion_weighting,
                            "per_op_ade_cm": {op: float(np.mean([r["ade"] for r in arows if r["op"] == op]))
                                              for op in sorted({r["op"] for r in arows})}}
-        log(f"ablation {name}: {ablations[name]['ade_cm']:.3f} cm")
+        _log(f"ablation {name}: {ablations[name]['ade_cm']:.3f} cm")
+    return ablations
 
-    ops = sorted({s["op"] for s in samples})
-    per_op = {}
-    for op in ops:
+
+def _per_op(samples: Sequence[dict[str, Any]], rows: dict[str, list[dict[str, float]]]) -> dict[str, Any]:
+    per_op: dict[str, Any] = {}
+    for op in sorted({s["op"] for s in samples}):
         per_op[op] = {"n": sum(s["op"] == op for s in samples)}
         for name, rs in rows.items():
-            sub = [r for r in rs if r["op"] == op]
-            d = summarise(sub)
+            d = summarise([r for r in rs if r["op"] == op])
             per_op[op][name] = {k: d[k] for k in ("ade_cm", "fde_cm", "best_of_M_ade_cm")}
+    return per_op
+
+
+def _latency(a: Any, net: Any, cfg: Any, model: Any) -> dict[str, Any]:
+    """latency_ms (+ latency details) of one DiffusionFlow.predict on 1 thread, or latency_ms None."""
+    from bridgeact.flow.model.predictor import DiffusionFlow
+
+    if a.latency_repeats <= 0:
+        return {"latency_ms": None}
+    lat_pred = DiffusionFlow(net=net, cfg=cfg, n_samples=a.latency_samples, sample_steps=a.latency_steps,
+                             num_threads=1, text_encoder=model.text)
+    lat = latency_ms(lat_pred, n_query=128, n_scene=2048, repeats=a.latency_repeats, seed=a.seed)
+    return {"latency_ms": lat["median_ms"],
+            "latency": {**lat, "samples_M": lat_pred.n_samples, "ddim_steps": lat_pred.sample_steps,
+                        "n_query": 128, "n_scene": 2048, "target_ms": 50.0, "met": bool(lat["median_ms"] <= 50.0)}}
+
+
+def _write(report: dict[str, Any], out: str) -> None:
+    text = json.dumps(report, indent=1)
+    if out != "-":
+        os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+        with open(out, "w") as f:
+            f.write(text + "\n")
+    print(json.dumps({k: report[k] for k in ("model", "baselines", "latency_ms") if k in report}))
+
+
+def run(a: Any) -> int:
+    """Score per parsed `bridgeact eval-flow` arguments (flow/evaluate_args.py)."""
+    try:
+        return _evaluate(a)
+    except _BadInput as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+
+
+def _evaluate(a: Any) -> int:
+    from bridgeact.flow.model.checkpoint import load_checkpoint
+    from bridgeact.flow.model.predictor import DiffusionFlow
+
+    baselines = _baselines(a)
+    torch.set_num_threads(max(1, a.threads))
+    t_start = time.time()
+    samples = load_split(a.data, a.split, a.limit)
+    if not samples:
+        raise _BadInput(f"no samples in split `{a.split}` of {a.data}")
+    net, cfg, info = load_checkpoint(a.checkpoint)
+    model = DiffusionFlow(net=net, cfg=cfg, sample_steps=a.sample_steps)
+    _log(f"{len(samples)} held-out samples from {a.data} ({a.split}); model {a.checkpoint} step {info['step']}")
+
+    rows: dict[str, list[dict[str, float]]] = {}
+    t = time.time()
+    rows["model"] = score(model, samples, a.samples, a.seed)
+    _log(f"model: {summarise(rows['model'])['ade_cm']:.3f} cm [{time.time() - t:.1f} s]")
+    extras = _score_baselines(a, baselines, model, cfg, samples, rows)
+    ablations = _ablations(a, model, samples)
     report: dict[str, Any] = {
         "model": {**summarise(rows["model"]), "checkpoint": a.checkpoint, "step": info["step"],
                   "samples_M": a.samples, "ddim_steps": model.sample_steps, "preset": cfg.name},
         "baselines": {name: summarise(rows[name]) for name in baselines},
-        "per_op": per_op,
+        "per_op": _per_op(samples, rows),
     }
     if baselines:
         best = min(baselines, key=lambda b: report["baselines"][b]["ade_cm"])
@@ -280,27 +342,13 @@ def run(a: Any) -> int:
         report["vs_best_baseline"] = {"baseline": best, "ade_ratio": ratio, "target": 0.8, "met": bool(ratio <= 0.8)}
     if ablations:
         report["ablations"] = ablations
-    if a.latency_repeats > 0:
-        lat_pred = DiffusionFlow(net=net, cfg=cfg, n_samples=a.latency_samples, sample_steps=a.latency_steps,
-                                 num_threads=1, text_encoder=model.text)
-        lat = latency_ms(lat_pred, n_query=128, n_scene=2048, repeats=a.latency_repeats, seed=a.seed)
-        report["latency_ms"] = lat["median_ms"]
-        report["latency"] = {**lat, "samples_M": lat_pred.n_samples, "ddim_steps": lat_pred.sample_steps,
-                             "n_query": 128, "n_scene": 2048, "target_ms": 50.0, "met": bool(lat["median_ms"] <= 50.0)}
-    else:
-        report["latency_ms"] = None
+    report.update(_latency(a, net, cfg, model))
     if a.pictures:
         report["pictures"] = pictures(model, samples, a.pictures, a.n_pictures, a.seed)
-    report["data"] = {"path": a.data, "split": a.split, "n": len(samples), "ops": ops,
+    report["data"] = {"path": a.data, "split": a.split, "n": len(samples), "ops": sorted({s["op"] for s in samples}),
                       "object_instances": sorted({s["object_instance"] for s in samples})}
     report["extras"] = {**extras, "seconds": round(time.time() - t_start, 1), "threads": a.threads}
-    report = _finite(report)
-    text = json.dumps(report, indent=1)
-    if a.json != "-":
-        os.makedirs(os.path.dirname(os.path.abspath(a.json)), exist_ok=True)
-        with open(a.json, "w") as f:
-            f.write(text + "\n")
-    print(json.dumps({k: report[k] for k in ("model", "baselines", "latency_ms") if k in report}))
+    _write(_finite(report), a.json)
     return 0
 
 

@@ -12,24 +12,22 @@ from __future__ import annotations
 import json
 import math
 import os
-import re
 import sys
 import time
 from typing import Any, Callable, Sequence
 
-import numpy as np
 import torch
 import torch.distributed as dist
-from torch.utils.data import DataLoader, DistributedSampler, RandomSampler, WeightedRandomSampler
+from torch.utils.data import DataLoader, DistributedSampler
 
 from bridgeact.flow.config import PRESETS, FlowConfig, preset, split_ops
-from bridgeact.flow.dataset import FlowDataset, TrainView, collate
-from bridgeact.flow.synthetic import make_synthetic
+from bridgeact.flow.dataset import TrainView, collate
 from bridgeact.flow.diffusion import Diffusion
 from bridgeact.flow.losses import total_loss
 from bridgeact.flow.model.checkpoint import load_checkpoint, save_checkpoint
 from bridgeact.flow.model.network import FlowNet, n_params
 from bridgeact.flow.text import make_text_encoder
+from bridgeact.flow.train_data import make_sampler, training_samples
 
 
 def resolve_device(name: str) -> torch.device:
@@ -45,66 +43,6 @@ def lr_at(step: int, cfg: FlowConfig) -> float:
         return t.lr * (step + 1) / t.warmup
     p = min(1.0, (step - t.warmup) / max(1, t.steps - t.warmup))
     return t.lr * (0.05 + 0.95 * 0.5 * (1 + math.cos(math.pi * p)))
-
-
-def load_samples(data: str, cfg: FlowConfig, split: str = "train") -> Any:
-    if data.startswith("synthetic:"):
-        n = int(data.split(":", 1)[1])
-        return make_synthetic(n, seed=cfg.train.seed, n_scene=max(cfg.train.n_scene, 64),
-                              horizon=cfg.model.horizon)
-    return FlowDataset(data, split)
-
-
-def op_weights(samples: Any, balance: float) -> torch.Tensor:
-    """(N,) sampling weights ∝ count(op)^-balance (1 = every op equally often)."""
-    ops = samples.ops() if hasattr(samples, "ops") else [str(s["op"]) for s in samples]
-    counts: dict[str, int] = {}
-    for o in ops:
-        counts[o] = counts.get(o, 0) + 1
-    return torch.tensor([counts[o] ** -balance for o in ops], dtype=torch.double)
-
-
-def clip_keys(samples: Any) -> list[str]:
-    """"<op>:<episode>" per sample (what drop_clips / boost_clips match)."""
-    if hasattr(samples, "column"):
-        return [f"{o}:{e}" for o, e in zip(samples.column("op"), samples.column("episode"))]
-    return [f"{s['op']}:{s.get('episode', '')}" for s in samples]
-
-
-def drop_clips(samples: Any, pattern: str) -> tuple[Any, int]:
-    """Samples whose "<op>:<episode>" does not match `pattern` (re.search), and how many were left out."""
-    rx = re.compile(pattern)
-    keep = [not rx.search(k) for k in clip_keys(samples)]
-    if hasattr(samples, "subset"):
-        return samples.subset(keep), keep.count(False)
-    return [s for s, k in zip(samples, keep) if k], keep.count(False)
-
-
-def drop_return(samples: Any, ops: Sequence[str]) -> tuple[Any, int]:
-    """Samples without the `ops`' clips of the way back (`flow.data.phases`), and how many were left out."""
-    from bridgeact.flow.data.phases import dataset_return_clips
-
-    back = dataset_return_clips(samples, [o for o in ops if o])
-    if hasattr(samples, "subset"):
-        return samples.subset((~back).tolist()), int(back.sum())
-    return [s for s, b in zip(samples, back) if not b], int(back.sum())
-
-
-def boost_weights(samples: Any, pattern: str, boost: float) -> torch.Tensor:
-    """(N,) sampling weight factors: `boost` for clips whose "<op>:<episode>" matches `pattern`, else 1."""
-    rx = re.compile(pattern)
-    return torch.tensor([boost if rx.search(k) else 1.0 for k in clip_keys(samples)], dtype=torch.double)
-
-
-def turn_weights(samples: Any, balance: float) -> torch.Tensor:
-    """(N,) sampling weight factors 1 + balance · min(turn, 60°) / 30° (turn: `tool_turn_deg`)."""
-    from bridgeact.flow.dataset import tool_turn_deg
-
-    if hasattr(samples, "tool_turns"):
-        turns = samples.tool_turns()
-    else:
-        turns = [tool_turn_deg(np.asarray(s["flow"])[: len(s["tool"])]) for s in samples]
-    return torch.tensor([1.0 + balance * min(float(t), 60.0) / 30.0 for t in turns], dtype=torch.double)
 
 
 def warm_start(net: torch.nn.Module, path: str) -> list[str]:
@@ -157,17 +95,8 @@ def optimizer_step(opt: torch.optim.Optimizer, loss: torch.Tensor, params, grad_
     opt.step()
 
 
-def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progress: bool = True,
-          callback: Callable[[int, torch.nn.Module], None] | None = None, init: str | None = None) -> dict[str, Any]:
-    """Train per `cfg` (data from `samples` or cfg.train.data); returns history and the net.
-
-    Distributed when launched by torchrun (WORLD_SIZE > 1 in the environment).
-    `callback(step, net)` runs on rank 0 after every optimiser step (e.g. validation,
-    `flow.model.evaluate.ValCallback`); it must leave the net in train mode.
-    """
-    from tqdm import tqdm
-
-    tc = cfg.train
+def _distributed(tc: Any) -> tuple[int, int, torch.device]:
+    """(world size, rank, device); joins the process group when launched by torchrun (WORLD_SIZE > 1)."""
     world = int(os.environ.get("WORLD_SIZE", "1"))
     device = resolve_device(tc.device)
     if world > 1:
@@ -176,16 +105,21 @@ def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progr
             torch.cuda.set_device(device)
         if not dist.is_initialized():
             dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
-    rank = dist.get_rank() if world > 1 else 0
+    return world, dist.get_rank() if world > 1 else 0, device
 
+
+def _net_and_optimizer(cfg: FlowConfig, device: torch.device, init: str | None, resume: str | None,
+                       say: Callable[[str], None]) -> tuple[FlowNet, torch.optim.Optimizer, int, dict[str, str]]:
+    """The seeded net (warm-started from `init`, or resumed with its AdamW state from `resume`), its optimiser,
+    the step it starts at and the checkpoint metadata that lets a resume rebuild the same optimiser groups."""
+    tc = cfg.train
     torch.manual_seed(tc.seed)  # identical init on every rank (DDP also broadcasts rank 0's)
     net = FlowNet(cfg.model).to(device)
-    diffusion = Diffusion(cfg.diffusion)
     missing: list[str] = []  # modules a warm start added: trained at lr × new_lr_mult
     if init:  # warm start: weights only (new modules keep their init), fresh optimizer and schedule
         missing = warm_start(net, init)
-        if rank == 0 and progress and missing:
-            print(f"[flow.train] --init: new (initialised here) {', '.join(missing)}", file=sys.stderr)
+        if missing:
+            say(f"--init: new (initialised here) {', '.join(missing)}")
     info = None
     if resume:
         rnet, rcfg, info = load_checkpoint(resume)
@@ -197,90 +131,109 @@ def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progr
         if info["optim"] is not None:
             opt.load_state_dict(info["optim"])
         step = info["step"]
-    new_meta = {"new_params": json.dumps(missing)}  # a resume rebuilds the same optimiser groups
-    text_enc = make_text_encoder(cfg.model.text_encoder, cfg.model.text_dim, cfg.model.text_path)
-    if samples is None:
-        if not tc.data:
-            raise ValueError("no training data: set `train.data` (a dataset dir or synthetic:N)")
-        samples = load_samples(tc.data, cfg)
-    if tc.drop_clips:
-        samples, n_dropped = drop_clips(samples, tc.drop_clips)
-        if rank == 0 and progress:
-            print(f"[flow.train] drop_clips={tc.drop_clips!r}: {n_dropped} clips left out", file=sys.stderr)
-    if tc.drop_return_ops:
-        samples, n_dropped = drop_return(samples, tc.drop_return_ops.split(","))
-        if rank == 0 and progress:
-            print(f"[flow.train] drop_return_ops={tc.drop_return_ops!r}: {n_dropped} clips of the way back left out",
-                  file=sys.stderr)
-    view = TrainView(samples, tc.n_scene, tc.n_query, cfg.diffusion.disp_scale, seed=tc.seed + 7919 * rank + step,
+    return net, opt, step, {"new_params": json.dumps(missing)}
+
+
+def _train_view(cfg: FlowConfig, samples: Any, rank: int, step: int) -> TrainView:
+    tc = cfg.train
+    return TrainView(samples, tc.n_scene, tc.n_query, cfg.diffusion.disp_scale, seed=tc.seed + 7919 * rank + step,
                      shift_ops=[o for o in tc.shift_ops.split(",") if o], shift_m=tc.shift_m, shift_p=tc.shift_p,
                      shift_near=tc.shift_near, frame=cfg.model.frame, drop_target_p=tc.drop_target_p,
                      drop_target_ops=split_ops(tc.drop_target_ops), turn_ops=split_ops(tc.turn_ops),
                      turn_deg=tc.turn_deg, turn_p=tc.turn_p, turn_near=tc.turn_near,
                      axes=cfg.model.axes)
-    if world > 1:
-        sampler: Any = DistributedSampler(view, num_replicas=world, rank=rank, shuffle=True, seed=tc.seed, drop_last=True)
-    elif tc.op_balance > 0 or tc.turn_balance > 0 or tc.boost_clips:  # rare ops / turning / boosted clips more often
-        weights = op_weights(samples, tc.op_balance)
-        if tc.turn_balance > 0:
-            weights = weights * turn_weights(samples, tc.turn_balance)
-        if tc.boost_clips:
-            boosted = boost_weights(samples, tc.boost_clips, tc.boost)
-            weights = weights * boosted
-            if rank == 0 and progress:
-                n = int((boosted != 1.0).sum())
-                print(f"[flow.train] boost_clips={tc.boost_clips!r}: {n} clips drawn {tc.boost:g}x as often",
-                      file=sys.stderr)
-        sampler = WeightedRandomSampler(weights, num_samples=len(view), replacement=True,
-                                        generator=torch.Generator().manual_seed(tc.seed + step))
-    else:
-        sampler = RandomSampler(view, generator=torch.Generator().manual_seed(tc.seed + step))
+
+
+def train(cfg: FlowConfig, resume: str | None = None, samples: Any = None, progress: bool = True,
+          callback: Callable[[int, torch.nn.Module], None] | None = None, init: str | None = None) -> dict[str, Any]:
+    """Train per `cfg` (data from `samples` or cfg.train.data); returns history and the net.
+
+    Distributed when launched by torchrun (WORLD_SIZE > 1 in the environment).
+    `callback(step, net)` runs on rank 0 after every optimiser step (e.g. validation,
+    `flow.model.evaluate.ValCallback`); it must leave the net in train mode.
+    """
+    tc = cfg.train
+    world, rank, device = _distributed(tc)
+
+    def say(msg: str) -> None:
+        if rank == 0 and progress:
+            print(f"[flow.train] {msg}", file=sys.stderr)
+
+    net, opt, step, new_meta = _net_and_optimizer(cfg, device, init, resume, say)
+    diffusion = Diffusion(cfg.diffusion)
+    text_enc = make_text_encoder(cfg.model.text_encoder, cfg.model.text_dim, cfg.model.text_path)
+    samples = training_samples(cfg, samples, say)
+    view = _train_view(cfg, samples, rank, step)
+    sampler = make_sampler(tc, view, samples, world, rank, step, say)
     loader = DataLoader(view, batch_size=tc.batch_size, sampler=sampler, collate_fn=collate,
                         drop_last=len(view) // world >= tc.batch_size, num_workers=tc.num_workers)
     model: torch.nn.Module = net
     if world > 1:
         model = torch.nn.parallel.DistributedDataParallel(net, device_ids=[device.index] if device.type == "cuda" else None)
     gen = torch.Generator().manual_seed(tc.seed * 1000 + rank + 31 * step)
-
-    if rank == 0 and progress:
-        print(f"[flow.train] config={cfg.name} params={n_params(net):,} device={device} world={world} "
-              f"samples={len(view)} steps={step}->{tc.steps}", file=sys.stderr)
-    history: list[dict[str, float]] = []
-    bar = tqdm(total=tc.steps, initial=step, disable=rank != 0 or not progress, dynamic_ncols=True)
-    model.train()
-    epoch, t0, ema = 0, time.time(), None
-    while step < tc.steps:
-        if isinstance(sampler, DistributedSampler):
-            sampler.set_epoch(epoch)
-        for batch in loader:
-            if step >= tc.steps:
-                break
-            batch = {k: v.to(device) if torch.is_tensor(v) else v for k, v in batch.items()}
-            text = text_enc.encode(batch["text"]).to(device)
-            for g in opt.param_groups:
-                g["lr"] = lr_at(step, cfg) * g.get("lr_mult", 1.0)
-            losses = compute_losses(model, diffusion, cfg, batch, text, gen)
-            optimizer_step(opt, losses["loss"], net.parameters(), tc.grad_clip)
-            step += 1
-            rec = {k: float(v.detach()) for k, v in losses.items()}  # "step" is L_step
-            rec["it"] = step  # the optimiser step
-            history.append(rec)
-            ema = rec["loss"] if ema is None else 0.95 * ema + 0.05 * rec["loss"]
-            bar.update(1)
-            if step % tc.log_every == 0 or step == tc.steps:
-                bar.set_postfix(loss=f"{ema:.4f}", diff=f"{rec['diff']:.3f}", acc=f"{rec['acc']:.3f}")
-            if rank == 0 and tc.ckpt_every and step % tc.ckpt_every == 0 and step < tc.steps:
-                save_checkpoint(resume_path(tc.out), net, cfg, step, opt, extra=new_meta)
-            if callback is not None and rank == 0:
-                callback(step, net)
-        epoch += 1
-    bar.close()
+    say(f"config={cfg.name} params={n_params(net):,} device={device} world={world} "
+        f"samples={len(view)} steps={step}->{tc.steps}")
+    t0 = time.time()
+    loop = _Loop(cfg, net, model, opt, diffusion, text_enc, gen, device, rank, new_meta, callback)
+    history, step = loop.run(loader, sampler, step, progress)
     if rank == 0 and tc.out:
         save_checkpoint(tc.out, net, cfg, step)
         save_checkpoint(resume_path(tc.out), net, cfg, step, opt, extra=new_meta)
     if world > 1:
         dist.barrier()
     return {"history": history, "step": step, "out": tc.out, "net": net, "seconds": time.time() - t0, "rank": rank}
+
+
+class _Loop:
+    """The optimiser steps: LR schedule, losses, clip and step, progress bar, periodic resume checkpoints."""
+
+    def __init__(self, cfg: FlowConfig, net: FlowNet, model: torch.nn.Module, opt: torch.optim.Optimizer,
+                 diffusion: Diffusion, text_enc: Any, gen: torch.Generator, device: torch.device, rank: int,
+                 new_meta: dict[str, str], callback: Callable[[int, torch.nn.Module], None] | None) -> None:
+        self.cfg, self.net, self.model, self.opt, self.diffusion = cfg, net, model, opt, diffusion
+        self.text_enc, self.gen, self.device, self.rank = text_enc, gen, device, rank
+        self.new_meta, self.callback = new_meta, callback
+
+    def run(self, loader: DataLoader, sampler: Any, step: int, progress: bool) -> tuple[list[dict[str, float]], int]:
+        """Epochs over `loader` until cfg.train.steps → (one loss record per step, the last step)."""
+        from tqdm import tqdm
+
+        tc = self.cfg.train
+        history: list[dict[str, float]] = []
+        bar = tqdm(total=tc.steps, initial=step, disable=self.rank != 0 or not progress, dynamic_ncols=True)
+        self.model.train()
+        epoch, ema = 0, None
+        while step < tc.steps:
+            if isinstance(sampler, DistributedSampler):
+                sampler.set_epoch(epoch)
+            for batch in loader:
+                if step >= tc.steps:
+                    break
+                rec = self.step(batch, step)
+                step += 1
+                rec["it"] = step  # the optimiser step ("step" is L_step)
+                history.append(rec)
+                ema = rec["loss"] if ema is None else 0.95 * ema + 0.05 * rec["loss"]
+                bar.update(1)
+                if step % tc.log_every == 0 or step == tc.steps:
+                    bar.set_postfix(loss=f"{ema:.4f}", diff=f"{rec['diff']:.3f}", acc=f"{rec['acc']:.3f}")
+                if self.rank == 0 and tc.ckpt_every and step % tc.ckpt_every == 0 and step < tc.steps:
+                    save_checkpoint(resume_path(tc.out), self.net, self.cfg, step, self.opt, extra=self.new_meta)
+                if self.callback is not None and self.rank == 0:
+                    self.callback(step, self.net)
+            epoch += 1
+        bar.close()
+        return history, step
+
+    def step(self, batch: dict[str, Any], step: int) -> dict[str, float]:
+        """One optimiser step at `step` (0-based) → its losses."""
+        batch = {k: v.to(self.device) if torch.is_tensor(v) else v for k, v in batch.items()}
+        text = self.text_enc.encode(batch["text"]).to(self.device)
+        for g in self.opt.param_groups:
+            g["lr"] = lr_at(step, self.cfg) * g.get("lr_mult", 1.0)
+        losses = compute_losses(self.model, self.diffusion, self.cfg, batch, text, self.gen)
+        optimizer_step(self.opt, losses["loss"], self.net.parameters(), self.cfg.train.grad_clip)
+        return {k: float(v.detach()) for k, v in losses.items()}
 
 
 # ----------------------------------------------------------------------------- multi-process on one host

@@ -15,6 +15,8 @@ The demonstrator is the scripted policy with the floating hand (`--policy script
 
 Rendering (RGB-D, masks, the solid value-noise texture every surface is shaded with so a point
 tracker can follow it) and the camera rigs are in `runtime.record_render`.
+What each demonstration draws before it runs (split, object instances, layout) is in
+`runtime.record_draw`.
 
 Privileged ground truth (gt/) holds a per-frame part image and the world pose of
 every rigid part, so `bridgeact data check` can compute the true motion of any
@@ -22,8 +24,6 @@ pixel's surface point.
 """
 from __future__ import annotations
 
-import copy
-import hashlib
 import json
 import os
 import time
@@ -36,57 +36,12 @@ import numpy as np
 
 from bridgeact.flow.data.format import EpisodeWriter
 from bridgeact.runtime._pb import quiet
+from bridgeact.runtime.record_draw import Episode, draw_episode, object_text, seed_hash, task_text
 from bridgeact.runtime.record_render import HeadRig, PartTable, Renderer, StaticRig, build_parts
 from bridgeact.scenarios import DIR as SCENARIO_DIR  # the shipped scenarios, found through their package
-from bridgeact.skills.registry import OPS
-from bridgeact.spec import NAMED_COLORS
 
 CAMERA_MODES = ("static", "ego")
-PALETTE = ("red", "green", "blue", "yellow", "orange", "purple", "pink", "white", "gray", "brown", "cyan")
-SPLIT_FRACTIONS = (("train", 0.7), ("val", 0.1), ("test", 0.2))
-FURNITURE = ("oven", "cabinet", "drawer", "hook", "button")
 TICK_HZ = 20
-
-
-# ----------------------------------------------------------------------------- instances
-
-def _h(*parts: Any) -> int:
-    return int.from_bytes(hashlib.sha1("/".join(map(str, parts)).encode()).digest()[:8], "little")
-
-
-def instance_split(type_: str, k: int, n_instances: int) -> str:
-    """Deterministic split of instance k of a type: a fixed permutation cut 70/10/20."""
-    order = np.random.default_rng(_h("split", type_) % 2**32).permutation(n_instances)
-    rank = int(np.where(order == k)[0][0])
-    n_test = max(1, round(0.2 * n_instances))
-    n_val = max(1, round(0.1 * n_instances))
-    return "test" if rank < n_test else "val" if rank < n_test + n_val else "train"
-
-
-def make_instance(spec, k: int) -> None:
-    """Turn an ObjectSpec into instance k of its type in place: size and colour jitter."""
-    rng = np.random.default_rng(_h("instance", spec.type, k) % 2**32)
-    lo, hi = (0.9, 1.1) if spec.type in FURNITURE else (0.85, 1.15)
-    size = {}
-    for key, v in spec.size.items():
-        size[key] = v if key == "wall" else float(v * rng.uniform(lo, hi))
-    if spec.type in ("cup", "mug", "bottle") and "radius" in size:
-        size["radius"] = min(size["radius"], 0.035)  # still fits between the fingers
-    spec.size = size
-    name = PALETTE[int(rng.integers(len(PALETTE)))]
-    base = np.array(NAMED_COLORS[name])
-    spec.color = tuple(float(c) for c in np.clip(base + rng.normal(0, 0.04, 3), 0, 1))
-    spec.color_name = name
-
-
-def object_text(spec) -> str:
-    t = spec.type.replace("_", " ")
-    return f"{spec.color_name} {t}" if spec.color_name else t
-
-
-def task_text(op: str, tool: str, target: str) -> str:
-    """The textual template the flow model reads, as the op's plugin writes it (`OpPlugin.task_text`)."""
-    return OPS.get(op).task_text(tool, target)
 
 
 # ----------------------------------------------------------------------------- scenarios
@@ -181,125 +136,131 @@ def _segments(result: dict[str, Any], t0: float) -> list[dict[str, Any]]:
     return segs
 
 
-def record_one(op: str, scenario: str, index: int, seed: int, opts: RecordOptions) -> dict[str, Any]:
-    """Run one demonstration; write one episode per camera mode. → summary dict."""
-    from bridgeact.runtime.executor import RunOptions, run_steps
-    from bridgeact.runtime.scenario import ScenarioError, apply_randomization, load_scenario
+class _Cameras:
+    """The run's tick hook: on the first tick builds the part tables, the renderer and one rig and episode
+    writer per view; every `TICK_HZ // fps` ticks renders each view and appends the frame."""
 
-    wall0 = time.perf_counter()
-    rng = np.random.default_rng(np.random.SeedSequence([seed, _h(op) % 2**31, index]))
-    from bridgeact.agent.plan import canonicalize
+    def __init__(self, ep: Episode, name: str, opts: RecordOptions, perturb: dict[str, Any] | None) -> None:
+        self.ep, self.name, self.opts, self.perturb = ep, name, opts, perturb
+        self.writers: dict[str, EpisodeWriter] = {}
+        self.state: dict[str, Any] = {}
+        self.every = TICK_HZ // opts.fps
+        self.obj_ids = [o.id for o in ep.scn.objects]
 
-    base = load_scenario(scenario)
-    steps = canonicalize(base.steps, base.objects)  # inserts the grasp an op needs, as `bridgeact run` does
-    main = steps[-1]
-    split = rng.choice([s for s, _ in SPLIT_FRACTIONS], p=[f for _, f in SPLIT_FRACTIONS])
-    scn = copy.deepcopy(base)
-    if opts.max_time_s:
-        scn.time_s = min(scn.time_s, opts.max_time_s)
-    inst_names: dict[str, str] = {}
-    for o in scn.objects:
-        pool = [k for k in range(opts.n_instances) if instance_split(o.type, k, opts.n_instances) == split]
-        k = int(rng.choice(pool))
-        make_instance(o, k)
-        inst_names[o.id] = f"{o.type}_{k:02d}"
-    run_seed = int(rng.integers(0, 2**31 - 1))
-    for _ in range(20):  # jittered sizes may not fit the randomised layout: redraw the layout
-        try:
-            apply_randomization(scn, run_seed)
-            break
-        except ScenarioError:
-            run_seed = int(rng.integers(0, 2**31 - 1))
-    policy, embodiment = demonstrator(opts.embodiment)
-    name = episode_name(op, seed, index)
-    writers: dict[str, EpisodeWriter] = {}
-    state: dict[str, Any] = {}
-    prng = np.random.default_rng(np.random.SeedSequence([seed, _h(op) % 2**31, index, 1]))  # its own stream
-    perturb = {"rng": prng, "skip": []} if opts.perturb > 0 and prng.random() < opts.perturb else None
-    every = TICK_HZ // opts.fps
-    obj_ids = [o.id for o in scn.objects]
-
-    def on_tick(world, tick: int) -> None:
+    def __call__(self, world: Any, tick: int) -> None:
+        state = self.state
         if "parts" not in state:
-            if perturb is not None:
-                world.demo_perturb = perturb  # read by the scripts with a perturbed approach
-            parts, instances = build_parts(world, obj_ids)
-            state["parts"], state["instances"] = parts, instances
-            tex_seed = int(rng.integers(0, 2**20))
-            state["renderer"] = Renderer(world.cid, opts.width, opts.height, opts.fov_deg, 0.05, 4.0, parts,
-                                         world.table, tex_seed, opts.shadow)
-            focus = [main.target] + ([main.tool] if main.tool else [])  # look at the interaction, not the whole table
-            centre = np.mean([world.object_pose(o)[:3, 3] for o in focus], axis=0)
-            centre[2] = 0.05
-            rigs = {"static": lambda: StaticRig(scn, centre, rng), "ego": lambda: HeadRig(centre, rng)}
-            state["rigs"] = {cam: rigs[camera_mode(cam)]() for cam in opts.cameras}
-            state["t0"] = world.sim_time
-            for cam in opts.cameras:
-                writers[cam] = EpisodeWriter(Path(opts.out) / f"{name}_{cam}", opts.rgb_ext, with_gt=opts.with_gt)
+            self._start(world)
         if world.labels is not state.get("labels"):  # bodies added mid-episode: extend the tables
             if "labels" in state:
-                state["parts"], state["instances"] = build_parts(world, obj_ids, state["parts"])
+                state["parts"], state["instances"] = build_parts(world, self.obj_ids, state["parts"])
                 state["renderer"].set_parts(state["parts"])
             state["labels"] = world.labels
-        if tick % every:
-            return
+        if tick % self.every == 0:
+            self._capture(world)
+
+    def _start(self, world: Any) -> None:
+        ep, opts, state, rng = self.ep, self.opts, self.state, self.ep.rng
+        if self.perturb is not None:
+            world.demo_perturb = self.perturb  # read by the scripts with a perturbed approach
+        parts, instances = build_parts(world, self.obj_ids)
+        state["parts"], state["instances"] = parts, instances
+        tex_seed = int(rng.integers(0, 2**20))
+        state["renderer"] = Renderer(world.cid, opts.width, opts.height, opts.fov_deg, 0.05, 4.0, parts,
+                                     world.table, tex_seed, opts.shadow)
+        focus = [ep.main.target] + ([ep.main.tool] if ep.main.tool else [])  # the interaction, not the whole table
+        centre = np.mean([world.object_pose(o)[:3, 3] for o in focus], axis=0)
+        centre[2] = 0.05
+        rigs = {"static": lambda: StaticRig(ep.scn, centre, rng), "ego": lambda: HeadRig(centre, rng)}
+        state["rigs"] = {cam: rigs[camera_mode(cam)]() for cam in opts.cameras}
+        state["t0"] = world.sim_time
+        for cam in opts.cameras:
+            self.writers[cam] = EpisodeWriter(Path(opts.out) / f"{self.name}_{cam}", opts.rgb_ext, with_gt=opts.with_gt)
+
+    def _capture(self, world: Any) -> None:
+        opts, state = self.opts, self.state
         parts: PartTable = state["parts"]
-        poses = parts.poses(world.cid)
+        poses = parts.poses(world.cid)  # (P+1, 4, 4) world pose of each rigid part
         hand = poses[parts.hand_part][:3, 3] if parts.hand_part else None
         for cam in opts.cameras:
-            T = state["rigs"][cam].pose(world.sim_time - state["t0"], hand)
+            T = state["rigs"][cam].pose(world.sim_time - state["t0"], hand)  # T_world_cam
             fr = state["renderer"].capture(T, poses)
             depth = fr["depth"]
             if opts.depth_noise_mm > 0:
-                noise = rng.normal(0, opts.depth_noise_mm / 1000.0, depth.shape).astype(np.float32)
+                noise = self.ep.rng.normal(0, opts.depth_noise_mm / 1000.0, depth.shape).astype(np.float32)
                 depth = np.where(depth > 0, depth + noise, 0.0)
-            writers[cam].add(fr["rgb"], depth, fr["mask"], state["renderer"].K, T, world.sim_time - state["t0"],
-                             part=fr["part"], part_pose=poses)
+            self.writers[cam].add(fr["rgb"], depth, fr["mask"], state["renderer"].K, T, world.sim_time - state["t0"],
+                                  part=fr["part"], part_pose=poses)
 
-    ropts = RunOptions(seed=run_seed, policy=policy, embodiment=embodiment, on_tick=on_tick, renderer="tiny")
+
+def _episode_meta(op: str, scenario: str, index: int, seed: int, ep: Episode, cams: _Cameras,
+                  result: dict[str, Any], policy: str, embodiment: str) -> dict[str, Any]:
+    """meta.json's shared part (docs/data-format.md): roles, instances, task text, split, segments, skips."""
+    objs = {o.id: o for o in ep.scn.objects}
+    main, inst_names, t0 = ep.main, ep.inst_names, cams.state["t0"]
+    instances = cams.state["instances"]
+    for v in instances.values():
+        if v["id"] in objs:
+            o = objs[v["id"]]
+            v.update(type=o.type, text=object_text(o), instance=inst_names[o.id],
+                     role="target" if o.id == main.target else "tool" if o.id == main.tool else "other")
+
+    def role(oid: str) -> dict[str, str]:
+        if oid == "hand":
+            return {"id": "hand", "type": "hand", "text": "hand", "instance": "hand"}
+        return {"id": oid, "type": objs[oid].type, "text": object_text(objs[oid]), "instance": inst_names[oid]}
+
+    tool_id = main.tool if main.tool else "hand"
+    ok = bool(result.get("success"))
+    return {"op": op, "tool": role(tool_id), "target": role(main.target),
+            "instruction": task_text(op, role(tool_id)["text"], role(main.target)["text"]),
+            "scenario_instruction": ep.base.instruction, "object_instance": inst_names[main.target],
+            "object_instances": inst_names, "split": ep.split, "fps": cams.opts.fps,
+            "instances": {str(k): v for k, v in instances.items()},
+            "segments": _segments(result, 0.0), "success": ok,
+            "skip": [[round(a - t0, 3), round(b - t0, 3)] for a, b in (cams.perturb or {}).get("skip", [])],
+            "source": {"simulator": "pybullet", "scenario": Path(scenario).name, "policy": policy,
+                       "embodiment": embodiment, "seed": ep.run_seed, "recorder_seed": seed, "index": index}}
+
+
+def record_one(op: str, scenario: str, index: int, seed: int, opts: RecordOptions) -> dict[str, Any]:
+    """Run one demonstration; write one episode per camera mode. → summary dict."""
+    from bridgeact.runtime.executor import RunOptions, run_steps
+
+    wall0 = time.perf_counter()
+    ep = draw_episode(op, scenario, index, seed, opts)
+    policy, embodiment = demonstrator(opts.embodiment)
+    name = episode_name(op, seed, index)
+    prng = np.random.default_rng(np.random.SeedSequence([seed, seed_hash(op) % 2**31, index, 1]))  # its own stream
+    perturb = {"rng": prng, "skip": []} if opts.perturb > 0 and prng.random() < opts.perturb else None
+    cams = _Cameras(ep, name, opts, perturb)
+    ropts = RunOptions(seed=ep.run_seed, policy=policy, embodiment=embodiment, on_tick=cams, renderer="tiny")
     try:
         with quiet():
-            result = run_steps(scn, steps, ropts)
+            result = run_steps(ep.scn, ep.steps, ropts)
     except Exception as e:  # noqa: BLE001 - one failed demonstration never stops a batch
         result = {"success": False, "failure": {"reason": f"{type(e).__name__}: {e}"}, "steps": []}
         if os.environ.get("BRIDGEACT_VERBOSE"):
             traceback.print_exc()
     ok = bool(result.get("success"))
     out = {"episode": name, "op": op, "success": ok, "wall_s": 0.0, "frames": 0, "written": []}
-    if not writers:
+    if not cams.writers:
         out["failure"] = (result.get("failure") or {}).get("reason", "no frames")
         return out
-    objs = {o.id: o for o in scn.objects}
-    instances = state["instances"]
-    tool_id = main.tool if main.tool else "hand"
-    for k, v in instances.items():
-        if v["id"] in objs:
-            o = objs[v["id"]]
-            v.update(type=o.type, text=object_text(o), instance=inst_names[o.id],
-                     role="target" if o.id == main.target else "tool" if o.id == main.tool else "other")
-    role = lambda oid: ({"id": "hand", "type": "hand", "text": "hand", "instance": "hand"} if oid == "hand" else  # noqa: E731
-                        {"id": oid, "type": objs[oid].type, "text": object_text(objs[oid]), "instance": inst_names[oid]})
-    meta = {"op": op, "tool": role(tool_id), "target": role(main.target),
-            "instruction": task_text(op, role(tool_id)["text"], role(main.target)["text"]),
-            "scenario_instruction": base.instruction, "object_instance": inst_names[main.target],
-            "object_instances": inst_names, "split": str(split), "fps": opts.fps,
-            "instances": {str(k): v for k, v in instances.items()},
-            "segments": _segments(result, 0.0), "success": ok,
-            "skip": [[round(a - state["t0"], 3), round(b - state["t0"], 3)] for a, b in (perturb or {}).get("skip", [])],
-            "source": {"simulator": "pybullet", "scenario": Path(scenario).name, "policy": policy,
-                       "embodiment": embodiment, "seed": run_seed, "recorder_seed": seed, "index": index}}
+    meta = _episode_meta(op, scenario, index, seed, ep, cams, result, policy, embodiment)
     if not ok and not opts.keep_failed:
         import shutil
 
-        for w in writers.values():
+        for w in cams.writers.values():
             shutil.rmtree(w.root, ignore_errors=True)
         out["failure"] = (result.get("failure") or {}).get("reason", "?")
         out["wall_s"] = round(time.perf_counter() - wall0, 2)
         return out
-    for cam, w in writers.items():
-        w.close({**meta, "episode": f"{name}_{cam}", "camera_mode": camera_mode(cam), "view": cam, "width": opts.width, "height": opts.height},
-                gt_extra={"hand_part": np.int64(state["parts"].hand_part),
-                          "part_instance": np.concatenate([[0], state["parts"].instance_of])})
+    parts = cams.state["parts"]
+    for cam, w in cams.writers.items():
+        w.close({**meta, "episode": f"{name}_{cam}", "camera_mode": camera_mode(cam), "view": cam,
+                 "width": opts.width, "height": opts.height},
+                gt_extra={"hand_part": np.int64(parts.hand_part), "part_instance": np.concatenate([[0], parts.instance_of])})
         out["written"].append(str(w.root))
         out["frames"] = w.n
     out["wall_s"] = round(time.perf_counter() - wall0, 2)

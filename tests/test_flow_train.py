@@ -95,7 +95,7 @@ def test_ddp_two_processes_keep_identical_parameters(tmp_path):
 
 def test_op_balance_weights_equalise_ops():
     from bridgeact.flow.config import TrainConfig
-    from bridgeact.flow.train import op_weights
+    from bridgeact.flow.train_data import op_weights
 
     samples = [{"op": "pour"}] * 90 + [{"op": "press"}] * 10
     w = op_weights(samples, 1.0)
@@ -158,7 +158,7 @@ def test_turn_tool_starts_the_tool_off_turned_and_ends_as_demonstrated():
 def test_tool_turn_and_turn_balance_weights(tmp_path):
     from bridgeact.flow.config import TrainConfig
     from bridgeact.flow.dataset import FlowDataset, tool_turn_deg
-    from bridgeact.flow.train import turn_weights
+    from bridgeact.flow.train_data import turn_weights
 
     for deg in (0.0, 10.0, 45.0, 90.0):
         assert abs(tool_turn_deg(_turned(deg)) - deg) < 1e-6
@@ -204,7 +204,7 @@ def test_init_warm_start_adds_role_offset_without_changing_the_model(tmp_path):
 def test_drop_clips_by_op_and_episode(tmp_path):
     from bridgeact.flow.config import TrainConfig
     from bridgeact.flow.dataset import FlowDataset
-    from bridgeact.flow.train import drop_clips
+    from bridgeact.flow.train_data import drop_clips
 
     syn = _samples(8)
     for i, s in enumerate(syn):
@@ -223,7 +223,7 @@ def test_drop_clips_by_op_and_episode(tmp_path):
 def test_boost_clips_weights_matching_episodes(tmp_path):
     from bridgeact.flow.config import TrainConfig
     from bridgeact.flow.dataset import FlowDataset
-    from bridgeact.flow.train import boost_weights
+    from bridgeact.flow.train_data import boost_weights
 
     syn = _samples(6)
     for i, s in enumerate(syn):
@@ -259,7 +259,7 @@ def _pour_clip(deg: float, toward: bool) -> dict:
 def test_pour_clips_turning_back_are_found_and_dropped(tmp_path):
     from bridgeact.flow.config import TrainConfig
     from bridgeact.flow.data.phases import dataset_return_clips, pour_turns_back
-    from bridgeact.flow.train import drop_return
+    from bridgeact.flow.train_data import drop_return
 
     on, back, still = _pour_clip(30.0, True), _pour_clip(30.0, False), _pour_clip(2.0, False)
     assert not pour_turns_back(on["flow"][:8], on["flow"][8:, 0])  # tipping the opening toward the target

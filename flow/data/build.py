@@ -1,6 +1,6 @@
 """`bridgeact data build`: RGB-D episodes → role-conditioned 3D point-flow samples.
 
-The paper's three stages (§III-A) on any folder in the episode format
+The paper's three steps (§III-A) on any folder in the episode format
 (docs/data-format.md):
 
 1. task annotation (flow.data.annotate): op, tool and target → text template;
@@ -21,7 +21,6 @@ import re
 import os
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Sequence
 
 import cv2
@@ -251,6 +250,82 @@ class _Clipper:
         return np.concatenate([P[idx], rgb[idx]], 1).astype(np.float32)
 
 
+def _clip_frames(path: str | os.PathLike, ep: Episode, cfg: BuildConfig) -> tuple[int, int]:
+    """(frames between a clip's keyframes, frames between clip starts); the fps must put frames there."""
+    dt_frames = cfg.clip_s / (cfg.horizon - 1) * ep.fps
+    stride_frames = cfg.stride_s * ep.fps
+    if abs(dt_frames - round(dt_frames)) > 1e-6 or abs(stride_frames - round(stride_frames)) > 1e-6:
+        raise EpisodeError(f"{path}: fps {ep.fps:g} does not put frames at multiples of "
+                           f"{cfg.clip_s / (cfg.horizon - 1):g} s and {cfg.stride_s:g} s")
+    return int(round(dt_frames)), int(round(stride_frames))
+
+
+def _roles(c: _Clipper, s: int, keys: list[int], ct: dict[str, Any], cfg: BuildConfig
+           ) -> tuple[Any, Any, np.ndarray | None, str | None]:
+    """The clip's target and tool tracks (`_Clipper.role`: (xyz0, flow, uv, last)) and its camera poses, or
+    a reason to drop it (the fourth item)."""
+    tgt_ids, tool_ids = c.ids_of(ct["target_id"]), c.ids_of(ct["tool_id"])
+    if not tgt_ids or not tool_ids:
+        return None, None, None, "role not in the instance table"
+    poses = c.clip_poses(s, keys)
+    if poses is None:
+        return None, None, None, "no poses and no background to estimate them"
+    tg, why = c.role(s, keys, tgt_ids, poses, cfg.n_target)
+    if tg is None:
+        return None, None, None, f"target: {why}"
+    is_hand = ct["tool_id"] == HAND
+    tl, why = c.role(s, keys, tool_ids, poses, cfg.n_tool, proxy_toward=tg[3].mean(0) if is_hand else None)
+    if tl is None:
+        return None, None, None, f"tool: {why}"
+    return tg, tl, poses, None
+
+
+def _hand_proxy(c: _Clipper, ep: Episode, s: int, poses: np.ndarray, tl: Any, is_hand: bool,
+                hand_ids: list[int]) -> np.ndarray | None:
+    """The gripper-like proxy that replaces the hand in the scene: the tool rows when the hand is the tool,
+    else fitted to the hand's lifted pixels (None when too few)."""
+    proxy = tl[0] if is_hand else None
+    if not is_hand and hand_ids:
+        hp = _pixels(c.mask(s), hand_ids, c.depth(s), 0)
+        if len(hp) >= 20:
+            H0, v = lift(hp, c.depth(s), ep.K, poses[0])
+            proxy = gripper_proxy(H0[v], tl[3].mean(0), 64, c.rng) if v.sum() >= 3 else None
+    return proxy
+
+
+def _clip_sample(c: _Clipper, ep: Episode, cfg: BuildConfig, task: Any, s: int, keys: list[int],
+                 provenance: bool) -> tuple[dict[str, Any] | None, str | None]:
+    """The clip starting at frame s → (sample, None), or (None, why it is dropped)."""
+    ct = clip_task(ep, task, float(ep.times[s]) + cfg.clip_s / 2)
+    tg, tl, poses, why = _roles(c, s, keys, ct, cfg)
+    if why is not None:
+        return None, why
+    is_hand = ct["tool_id"] == HAND
+    flow = np.concatenate([tl[1], tg[1]]).astype(np.float32)  # (Nq, T, 3), tool rows first
+    motion = float(np.linalg.norm(flow[:, -1] - flow[:, 0], axis=1).max())
+    if motion < cfg.min_motion_m:
+        return None, "no motion"
+    hand_ids = c.ids_of(HAND)
+    proxy = _hand_proxy(c, ep, s, poses, tl, is_hand, hand_ids)
+    centre = np.concatenate([tl[0], tg[0]]).mean(0)
+    scene = c.scene(s, poses[0], hand_ids, centre, proxy)
+    if len(scene) == 0:
+        return None, "empty scene"
+    tgt_meta = next(v for v in ep.meta["instances"].values() if v["id"] == ct["target_id"])
+    smp: dict[str, Any] = {
+        "scene": scene, "tool": flow[:cfg.n_tool, 0].copy(), "target": flow[cfg.n_tool:, 0].copy(),
+        "flow": flow, "text": ct["text"], "op": ct["op"], "episode": ep.name,
+        "object_instance": str(tgt_meta.get("instance", ct["target_id"])),
+        "camera": str(ep.meta.get("camera_mode", "unknown")), "t0_s": float(ep.times[s]),
+        "split": str(ep.meta.get("split", "train"))}
+    if provenance:
+        smp["src_uv"] = np.concatenate([tl[2], tg[2]]).astype(np.float32)
+        smp["frame"] = s
+        smp["frames"] = keys
+        smp["hand_rows"] = is_hand
+    return smp, None
+
+
 def build_episode(path: str | os.PathLike, cfg: BuildConfig, provenance: bool = False
                   ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """One episode folder → (samples, stats). With `provenance`, each sample also carries
@@ -258,13 +333,7 @@ def build_episode(path: str | os.PathLike, cfg: BuildConfig, provenance: bool = 
     t_wall = time.perf_counter()
     ep = Episode.open(path)
     task = ANNOTATORS[cfg.annotator]().annotate(ep)
-    fps = ep.fps
-    dt_frames = cfg.clip_s / (cfg.horizon - 1) * fps
-    stride_frames = cfg.stride_s * fps
-    if abs(dt_frames - round(dt_frames)) > 1e-6 or abs(stride_frames - round(stride_frames)) > 1e-6:
-        raise EpisodeError(f"{path}: fps {fps:g} does not put frames at multiples of "
-                           f"{cfg.clip_s / (cfg.horizon - 1):g} s and {cfg.stride_s:g} s")
-    dtf, sf = int(round(dt_frames)), int(round(stride_frames))
+    dtf, sf = _clip_frames(path, ep, cfg)
     span = dtf * (cfg.horizon - 1)
     c = _Clipper(ep, cfg)
     samples: list[dict[str, Any]] = []
@@ -281,55 +350,10 @@ def build_episode(path: str | os.PathLike, cfg: BuildConfig, provenance: bool = 
         if any(a < float(ep.times[s + span]) and float(ep.times[s]) < b for a, b in skip):
             drop("overlaps a perturbation (the push, not the demonstrator's motion)")
             continue
-        keys = [s + dtf * j for j in range(cfg.horizon)]
-        ct = clip_task(ep, task, float(ep.times[s]) + cfg.clip_s / 2)
-        tgt_ids, tool_ids = c.ids_of(ct["target_id"]), c.ids_of(ct["tool_id"])
-        hand_ids = c.ids_of(HAND)
-        if not tgt_ids or not tool_ids:
-            drop("role not in the instance table")
+        smp, why = _clip_sample(c, ep, cfg, task, s, [s + dtf * j for j in range(cfg.horizon)], provenance)
+        if smp is None:
+            drop(why)
             continue
-        poses = c.clip_poses(s, keys)
-        if poses is None:
-            drop("no poses and no background to estimate them")
-            continue
-        tg, why = c.role(s, keys, tgt_ids, poses, cfg.n_target)
-        if tg is None:
-            drop(f"target: {why}")
-            continue
-        is_hand = ct["tool_id"] == HAND
-        tl, why = c.role(s, keys, tool_ids, poses, cfg.n_tool, proxy_toward=tg[3].mean(0) if is_hand else None)
-        if tl is None:
-            drop(f"tool: {why}")
-            continue
-        flow = np.concatenate([tl[1], tg[1]]).astype(np.float32)
-        motion = float(np.linalg.norm(flow[:, -1] - flow[:, 0], axis=1).max())
-        if motion < cfg.min_motion_m:
-            drop("no motion")
-            continue
-        # the hand in the scene is replaced by the gripper-like proxy
-        proxy = tl[0] if is_hand else None
-        if not is_hand and hand_ids:
-            hp = _pixels(c.mask(s), hand_ids, c.depth(s), 0)
-            if len(hp) >= 20:
-                H0, v = lift(hp, c.depth(s), ep.K, poses[0])
-                proxy = gripper_proxy(H0[v], tl[3].mean(0), 64, c.rng) if v.sum() >= 3 else None
-        centre = np.concatenate([tl[0], tg[0]]).mean(0)
-        scene = c.scene(s, poses[0], hand_ids, centre, proxy)
-        if len(scene) == 0:
-            drop("empty scene")
-            continue
-        tgt_meta = next(v for v in ep.meta["instances"].values() if v["id"] == ct["target_id"])
-        smp: dict[str, Any] = {
-            "scene": scene, "tool": flow[:cfg.n_tool, 0].copy(), "target": flow[cfg.n_tool:, 0].copy(),
-            "flow": flow, "text": ct["text"], "op": ct["op"], "episode": ep.name,
-            "object_instance": str(tgt_meta.get("instance", ct["target_id"])),
-            "camera": str(ep.meta.get("camera_mode", "unknown")), "t0_s": float(ep.times[s]),
-            "split": str(ep.meta.get("split", "train"))}
-        if provenance:
-            smp["src_uv"] = np.concatenate([tl[2], tg[2]]).astype(np.float32)
-            smp["frame"] = s
-            smp["frames"] = keys
-            smp["hand_rows"] = is_hand
         samples.append(smp)
         stats["kept"] += 1
     ops = [o for o in cfg.snap_ops.split(",") if o]

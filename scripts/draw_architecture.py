@@ -14,17 +14,17 @@ ROOT = Path(__file__).resolve().parents[1]
 
 # (row from the top, column offset, width, package, folder, what it holds), rows drawn top to bottom
 LAYERS = [
-    (0, 0.0, 1.0, "bridgeact (API)", "bridgeact/*.py", "the Python API: run a scenario, plan an instruction (being built)"),
-    (1, 0.0, 1.0, "bridgeact.runtime", "runtime/", "CLI, executor, pybullet world, Franka, Ruckig control, cameras, faults, predicates,\n"
-                                                   "regress, Rerun trace, data record: the only layer that imports pybullet, ruckig, rerun"),
+    (0, 0.0, 1.0, "bridgeact (API)", "bridgeact/*.py", "the Python API: run_scenario, plan (bridgeact/api.py)"),
+    (1, 0.0, 1.0, "bridgeact.runtime", "runtime/", "CLI and run configuration, executor, pybullet world, Franka, Ruckig control, cameras, faults, predicates,\n"
+                                                   "regress, Rerun trace, data record, Gymnasium env: the only layer that imports pybullet, ruckig, rerun"),
     (2, 0.0, 1.0, "bridgeact.agent", "agent/", "planners (SmolLM2 + LoRA + op head, rules, hf:, openai:): instruction → plan;\n"
                                                "plan validation and canonical form"),
-    (3, 0.0, 1.0, "bridgeact.skills", "skills/", "op registry, py-trees behaviours and op subtrees, grasps, pre-contact,\n"
-                                                 "constraints on the flow's waypoints, post-conditions"),
-    (4, 0.0, 0.485, "bridgeact.grounding", "grounding/", "RGB-D frame + text prompt → 3D region\n(rgbd: camera only; oracle: privileged)"),
+    (3, 0.0, 1.0, "bridgeact.skills", "skills/", "the op registry and one plugin per op (skills/ops/), py-trees behaviours, the closed loop,\n"
+                                                 "grasps, pre-contact, constraints on the flow's waypoints"),
+    (4, 0.0, 0.485, "bridgeact.grounding", "grounding/", "RGB-D frame + phrase → verified 3D region\n(rgbd, learned: camera only; oracle: privileged)"),
     (4, 0.515, 0.485, "bridgeact.flow", "flow/", "3D point-flow predictors (diffusion, keypoint,\nper op), training, data engine build"),
     (5, 0.0, 1.0, "bridgeact.geometry", "bridgeact/geometry/", "shapes, articulation (hinges), hang (ring and peg), rigid (Kabsch, SE(3))"),
-    (6, 0.0, 1.0, "bridgeact.spec", "bridgeact/spec/", "the shared vocabulary: scenario and plan types, object catalogue, run defaults"),
+    (6, 0.0, 1.0, "bridgeact.spec", "bridgeact/spec/", "the shared vocabulary: scenario and plan types, op specs, object catalogue, run defaults, the registry type"),
 ]
 COLOURS = ["#f2e6d9", "#dbe8f5", "#e3f0dc", "#f7e3e3", "#eee3f5", "#eee3f5", "#fff4cc", "#e8e8e8"]
 

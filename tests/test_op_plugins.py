@@ -102,15 +102,24 @@ def test_the_toy_ops_constraint_keeps_only_the_flows_height(toy):
 
 # --- defaults: read from the spec, nowhere else ----------------------------------------------------------
 
+def _literal(node: ast.AST) -> bool:
+    try:
+        ast.literal_eval(node)
+        return True
+    except ValueError:
+        return False
+
+
 def test_no_consumer_restates_a_parameter_default():
-    """A `.get("<parameter name>", default)` anywhere (a step's params, a query's) would be a second default."""
+    """A `.get("<parameter name>", <literal>)` anywhere (a step's params, a query's) would be a second default
+    (a default read from elsewhere, as the scene loader's `LightSpec().direction`, is not one)."""
     names = {p.name for ps in AFFORDANCES.values() for p in ps}
     for folder in ("skills", "flow", "runtime", "agent"):
         for path in (ROOT / folder).rglob("*.py"):
             for node in ast.walk(ast.parse(path.read_text())):
                 if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "get"
                         and len(node.args) == 2 and isinstance(node.args[0], ast.Constant)
-                        and node.args[0].value in names):
+                        and node.args[0].value in names and _literal(node.args[1])):
                     raise AssertionError(f"{path.relative_to(ROOT)}:{node.lineno}: {ast.unparse(node)}")
 
 

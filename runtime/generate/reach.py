@@ -24,6 +24,7 @@ from bridgeact.runtime.scripted.clearance import first_clear_yaw, hand_hits
 from bridgeact.runtime.scripted.hang_on import gap_xy
 from bridgeact.skills.poses import rotated_about
 from bridgeact.spec import ObjectSpec, footprint_radius
+from bridgeact.spec.ops import affordance_params
 
 TRACK_POINTS = 5  # a tracked motion (the pour's tilt) is checked at this many poses along it
 
@@ -85,7 +86,7 @@ def _fraction(o: ObjectSpec, st: State) -> float:
 
 def open_(objs, st, step, nxt):
     o = objs[step["target"]]
-    f0, goal = _fraction(o, st), min(1.0, float(step.get("params", {}).get("fraction", 0.8)) + 0.03)
+    f0, goal = _fraction(o, st), min(1.0, float(affordance_params("open", step.get("params"))["fraction"]) + 0.03)
     st.joint[o.id] = goal
     T0 = handle_grasp(o, f0)
     if o.type == "oven" and goal > PULL_TO:
@@ -104,7 +105,7 @@ def open_(objs, st, step, nxt):
 def close(objs, st, step, nxt):
     o = objs[step["target"]]
     f0 = _fraction(o, st)
-    goal = max(0.0, float(step.get("params", {}).get("fraction", 0.05)) - 0.05)
+    goal = max(0.0, float(affordance_params("close", step.get("params"))["fraction"]) - 0.05)
     st.joint[o.id] = goal
     T0 = handle_grasp(o, f0)
     return [approach(T) + arc(o, T, f0, goal) for T in (T0, flip(T0))]
@@ -114,14 +115,14 @@ def pickup(objs, st, step, nxt):
     g = _grasp(objs, st, step["target"], step)
     if isinstance(g, str):
         return g
-    h = float(step.get("params", {}).get("height_m", 0.15))
+    h = float(affordance_params("pickup", step.get("params"))["height_m"])
     st.held = step["target"]
     return [approach(T) + [moved(T, (0, 0, h))] for T in g]
 
 
 def pull(objs, st, step, nxt):
     o = objs[step["target"]]
-    dist = float(step.get("params", {}).get("distance_m", 0.12))
+    dist = float(affordance_params("pull", step.get("params"))["distance_m"])
     if o.type == "drawer":
         f0 = _fraction(o, st)
         goal = min(1.0, f0 + (dist + 0.01) / G.drawer_travel(o))
@@ -153,9 +154,9 @@ def push(objs, st, step, nxt):
     from bridgeact.runtime.predicates import _dir_vector
 
     o = objs[step["target"]]
-    prm = step.get("params", {})
-    dist = float(prm.get("distance_m", 0.1))
-    d = _dir_vector(prm.get("direction", "away_from_robot"))[:2]
+    prm = affordance_params("push", step.get("params"))
+    dist = float(prm["distance_m"])
+    d = _dir_vector(prm["direction"])[:2]
     c = _xy(o, st)
     z = min(0.4 * G.height(o), 0.02) + TIP
     start = np.array([*(c - d * (_extent(o, d) + 0.03)), z])

@@ -2,12 +2,13 @@
 
 A grounder turns one RGB-D observation and a text prompt into a 3D region of
 the scene (world frame). `oracle` reads the simulator's segmentation labels
-(privileged; for data generation and upper bounds only).
+(privileged; for data generation and upper bounds only): at run time through its
+own channel, since the observations a policy gets carry no `seg` or `labels`.
 
 Shapes and frames:
   rgb    (H, W, 3) uint8
   depth  (H, W) float32, metres along the camera z axis
-  seg    (H, W) int32 simulator labels — only `oracle` may read it
+  seg    (H, W) int32 simulator labels — None in a policy's observation; only `oracle` reads them
   K      (3, 3) pinhole intrinsics
   T_world_cam (4, 4) camera pose, OpenCV convention (x right, y down, z forward)
 """
@@ -28,7 +29,7 @@ class Observation:
     K: np.ndarray
     T_world_cam: np.ndarray
     sim_time_s: float = 0.0
-    seg: np.ndarray | None = None  # privileged
+    seg: np.ndarray | None = None  # privileged: the world's frames (data engine) only, None for a policy
     # Pixels of the robot's own body (H, W) bool: what a self-filter computes from the URDF
     # at the measured joints (cf. ROS robot_self_filter). Not privileged: the robot knows itself.
     self_mask: np.ndarray | None = None
@@ -96,7 +97,11 @@ class GroundingError(RuntimeError):
 
 
 class Grounder:
+    """`privileged`: reads the simulator's segmentation (the `oracle`); the executor hands such a grounder
+    the frames' segmentation as `segmentation(obs) → (seg, labels)` — the observations skills get carry none."""
+
     name = "base"
+    privileged = False
 
     def ground(self, obs: Observation, object_id: str, text: str, part: str | None = None) -> Region:
         """Find `text` (e.g. "red cup", part "handle") in `obs`; `object_id` is the plan's id."""

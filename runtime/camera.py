@@ -1,5 +1,8 @@
 """RGB-D + segmentation camera (pybullet renderer) with OpenCV-convention pose.
 
+`capture` returns the simulator's whole frame — rgb, depth and the segmentation buffer with its labels
+(privileged); the robot's self-mask is its own model's (runtime/self_model.py), added by `World.observe`.
+
 `T_world_cam`: x right, y down, z forward (optical axis). Depth is metric, along
 the optical axis. The EGL hardware renderer is used when its plugin loaded,
 TinyRenderer otherwise.
@@ -7,12 +10,25 @@ TinyRenderer otherwise.
 from __future__ import annotations
 
 import math
+import pkgutil
 
 import numpy as np
 from bridgeact.runtime._pb import p, quiet
 
 from bridgeact.grounding.base import Observation
 from bridgeact.spec import CameraSpec, LightSpec
+
+
+def load_egl(cid: int) -> bool:
+    """Load the EGL renderer plugin into client `cid`; False when it is missing or fails (TinyRenderer then)."""
+    egl = pkgutil.get_loader("eglRenderer")
+    if egl is None:
+        return False
+    try:
+        with quiet():
+            return p.loadPlugin(egl.get_filename(), "_eglRendererPlugin", physicsClientId=cid) >= 0
+    except Exception:  # noqa: BLE001 - plugin load failures fall back to TinyRenderer
+        return False
 
 
 def look_at_pose(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
@@ -64,8 +80,6 @@ class Camera:
         depth[zbuf >= 1.0] = 0.0  # background: no return
         if s.depth_noise_m > 0:
             depth = depth + self.rng.normal(0.0, s.depth_noise_m, depth.shape).astype(np.float32)
-        seg = seg.astype(np.int32)
-        robot = [v for v, name in labels.items() if name == "robot"]
         return Observation(rgb=rgba[..., :3].copy(), depth=depth, K=self.K.copy(),
                            T_world_cam=self.T_world_cam.copy(), sim_time_s=sim_time_s,
-                           seg=seg, labels=dict(labels), self_mask=np.isin(seg, robot))
+                           seg=seg.astype(np.int32), labels=dict(labels))

@@ -166,8 +166,8 @@ def _setup(scn: Scenario, steps: list[Step], opts: RunOptions, opened: list[Any]
     """World, tracer, skill context and tree; what needs closing is appended to `opened` as it opens."""
     from bridgeact.grounding.base import make_grounder
     from bridgeact.runtime.faults import FaultInjector
-    from bridgeact.runtime.interface import RobotInterface
-    from bridgeact.runtime.policies import get_policy
+    from bridgeact.runtime.interface import RobotInterface, Segmentation
+    from bridgeact.runtime.policies import get_policy, is_privileged
     from bridgeact.runtime.scenario import apply_randomization
     from bridgeact.runtime.trace import Tracer
     from bridgeact.runtime.world import World
@@ -182,11 +182,17 @@ def _setup(scn: Scenario, steps: list[Step], opts: RunOptions, opened: list[Any]
     tracer = Tracer(opts.rerun, run_name=scn.name, camera_every_ticks=opts.camera_every_ticks)
     opened.append(tracer)
     injector = FaultInjector(scn.faults, opts.seed) if scn.faults else None
-    robot = RobotInterface(world, injector)
-    ctx = SkillContext(robot=robot, grounder=make_grounder(opts.grounder), flow=runtime_flow(opts.flow),
-                       objects={o.id: o for o in world_scn.objects}, seed=opts.seed, tracer=tracer,
+    segmentation = Segmentation()
+    robot = RobotInterface(world, injector, segmentation)
+    grounder = make_grounder(opts.grounder)
+    if getattr(grounder, "privileged", False):  # the oracle: the frames' segmentation through its own channel, not the observation
+        grounder.segmentation = segmentation
+    # The policy is told each object's id, type and colour word (SceneObject) and the plan; the simulator
+    # itself only if it is a privileged policy (docs/runtime.md, "What the policy sees").
+    ctx = SkillContext(robot=robot, grounder=grounder, flow=runtime_flow(opts.flow),
+                       objects={o.id: o.scene_object() for o in world_scn.objects}, seed=opts.seed, tracer=tracer,
                        phrases=role_phrases(steps))
-    plan = build_tree(ctx, steps, world, embodiment=opts.embodiment)
+    plan = build_tree(ctx, steps, world if is_privileged(opts.policy) else None, embodiment=opts.embodiment)
     root = SimTimeout("task", plan, scn.time_s, clock=lambda: world.sim_time)
     return _Run(world, tracer, injector, robot, ctx, root, _step_nodes(root), steps)
 

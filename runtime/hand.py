@@ -76,6 +76,10 @@ class FloatingHand:
     def finger_links(self) -> tuple[int, int]:
         return (0, 1)
 
+    def self_mask(self, camera, depth: np.ndarray) -> None:
+        """No self-filter model for the hand (the scripted demonstrator's embodiment): no self-mask."""
+        return None
+
     def set_gripper(self, width_m: float) -> None:
         self.finger_target = float(np.clip(width_m / 2, 0.0, FINGER_OPEN_M))
         p.setJointMotorControlArray(self.body, [0, 1], p.POSITION_CONTROL, targetPositions=[self.finger_target] * 2,

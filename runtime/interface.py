@@ -1,25 +1,50 @@
 """What the affordance policy may use of the world: a real robot's interface.
 
-`RobotInterface` exposes camera frames, the arm's own joints/TCP/gripper and
-motion commands — nothing about object poses or labels (the Observation's
-`seg`/`labels` are read only by the `oracle` grounder). Skills talk to the
-world only through this facade, so they never import pybullet.
+`RobotInterface` exposes camera frames, the arm's own joints/TCP/gripper and motion commands — nothing
+about object poses or labels. Its observations carry rgb, depth, the camera's calibration and the
+robot's self-mask (its own model rendered at its measured joints, runtime/self_model.py, not the
+segmentation buffer); `seg` and `labels` are None. The simulator's segmentation of each frame it hands out goes to a `Segmentation` channel
+instead, which only a privileged grounder (`oracle`) is given. Skills talk to the world only through
+this facade, so they never import pybullet.
 """
 from __future__ import annotations
 
+import weakref
+from typing import Any
+
 import numpy as np
 
-from bridgeact.grounding.base import Observation
+from bridgeact.grounding.base import GroundingError, Observation
 from bridgeact.runtime.control import Unreachable
 from bridgeact.runtime.world import World
 
-__all__ = ["RobotInterface", "Unreachable"]
+__all__ = ["RobotInterface", "Segmentation", "Unreachable"]
+
+
+class Segmentation:
+    """The simulator's segmentation of the frames a `RobotInterface` handed out (privileged): called with
+    one of those observations → (seg (H, W) int32, labels {seg value: "<id>" or "<id>/<part>"}). The
+    executor gives it to the `oracle` grounder only; a frame no longer referenced is forgotten."""
+
+    def __init__(self) -> None:
+        self._frames: list[tuple[weakref.ref, np.ndarray, dict[int, str]]] = []
+
+    def keep(self, obs: Observation, seg: np.ndarray, labels: dict[int, str]) -> None:
+        self._frames = [f for f in self._frames if f[0]() is not None]
+        self._frames.append((weakref.ref(obs), seg, labels))
+
+    def __call__(self, obs: Observation) -> tuple[np.ndarray, dict[int, str]]:
+        for ref, seg, labels in reversed(self._frames):
+            if ref() is obs:
+                return seg, labels
+        raise GroundingError("no simulator segmentation for this frame (not one the robot interface took)")
 
 
 class RobotInterface:
-    def __init__(self, world: World, faults=None) -> None:
+    def __init__(self, world: World, faults: Any = None, segmentation: Segmentation | None = None) -> None:
         self._w = world
         self.faults = faults  # runtime.faults.FaultInjector or None: corrupts frames like a real camera might
+        self._segmentation = segmentation  # where each frame's segmentation goes (the oracle's channel)
         self.last_obs: Observation | None = None
 
     # --- sensing -----------------------------------------------------------
@@ -28,9 +53,17 @@ class RobotInterface:
         return self._w.sim_time
 
     def observe(self) -> Observation:
-        obs = self._w.observe()
-        self.last_obs = self.faults.filter(obs) if self.faults is not None else obs
-        return self.last_obs
+        """The camera's frame (after the scenario's camera faults): rgb, depth, K, T_world_cam and the
+        robot's self-mask; no segmentation or labels."""
+        frame = self._w.observe()  # the simulated camera, with its segmentation buffer (the world's side)
+        if self.faults is not None:
+            frame = self.faults.filter(frame)
+        obs = Observation(rgb=frame.rgb, depth=frame.depth, K=frame.K, T_world_cam=frame.T_world_cam,
+                          sim_time_s=frame.sim_time_s, self_mask=frame.self_mask)
+        if self._segmentation is not None:
+            self._segmentation.keep(obs, frame.seg, frame.labels)
+        self.last_obs = obs
+        return obs
 
     def tcp(self) -> np.ndarray:
         """T_world_ee (4, 4), from the arm's own joint encoders."""

@@ -13,11 +13,15 @@ from bridgeact.runtime._pb import p, pybullet_data
 
 from scipy.spatial.transform import Rotation
 
+from bridgeact.runtime.self_model import SelfModel
+
 ARM_JOINTS = list(range(7))
 FINGER_JOINTS = (9, 10)
 TCP_LINK = 11
 HOME_Q = np.array([0.0, -0.35, 0.0, -2.3, 0.0, 1.95, 0.785])
 FINGER_OPEN_M = 0.04  # per finger; full opening 0.08 m
+URDF = "franka_panda/panda.urdf"
+SELF_JOINTS = (*ARM_JOINTS, *FINGER_JOINTS)  # the joints the self-filter's model copies from the encoders
 
 
 def pose_matrix(pos, quat_xyzw) -> np.ndarray:
@@ -43,14 +47,15 @@ class Panda:
     """The arm in the sim client plus a kinematic shadow copy for IK refinement."""
 
     def __init__(self, cid: int, base_pos=(0.0, 0.0, 0.0), gripper_force_n: float = 40.0) -> None:
-        self.cid = cid
-        self.body = p.loadURDF("franka_panda/panda.urdf", base_pos, useFixedBase=True,
+        self.cid, self.base_pos = cid, tuple(base_pos)
+        self._self_model: SelfModel | None = None  # made on the first frame (self_mask)
+        self.body = p.loadURDF(URDF, base_pos, useFixedBase=True,
                                flags=p.URDF_USE_SELF_COLLISION_EXCLUDE_PARENT, physicsClientId=cid)
         # Shadow: a separate DIRECT client, kinematics only, so IK refinement
         # never disturbs the simulated arm.
         self.ik_cid = p.connect(p.DIRECT)
         p.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=self.ik_cid)
-        self.shadow = p.loadURDF("franka_panda/panda.urdf", base_pos, useFixedBase=True,
+        self.shadow = p.loadURDF(URDF, base_pos, useFixedBase=True,
                                  physicsClientId=self.ik_cid)
         info = [p.getJointInfo(self.body, j, physicsClientId=cid) for j in ARM_JOINTS]
         self.q_low = np.array([i[8] for i in info])
@@ -89,6 +94,14 @@ class Panda:
 
     def finger_links(self) -> tuple[int, int]:
         return FINGER_JOINTS
+
+    def self_mask(self, camera, depth: np.ndarray) -> np.ndarray:
+        """(H, W) bool: the arm's own pixels in a frame of `depth` from `camera` — its model at its measured
+        joints (runtime.self_model), not the simulator's segmentation."""
+        if self._self_model is None:
+            self._self_model = SelfModel(URDF, self.base_pos, SELF_JOINTS, camera)
+        q = np.array([s[0] for s in p.getJointStates(self.body, SELF_JOINTS, physicsClientId=self.cid)])
+        return self._self_model.mask(q, depth)
 
     # --- kinematics ------------------------------------------------------
     def _shadow_fk(self, q: np.ndarray) -> np.ndarray:
@@ -136,6 +149,8 @@ class Panda:
                                     forces=[self.gripper_force_n] * 2, physicsClientId=self.cid)
 
     def close(self) -> None:
+        if self._self_model is not None:
+            self._self_model.close()
         try:
             p.disconnect(self.ik_cid)
         except p.error:

@@ -8,14 +8,12 @@ predicates use.
 """
 from __future__ import annotations
 
-import pkgutil
-
 import numpy as np
 from bridgeact.runtime._pb import p, pybullet_data, quiet
 
 
 from bridgeact.grounding.base import Observation
-from bridgeact.runtime.camera import Camera
+from bridgeact.runtime.camera import Camera, load_egl
 from bridgeact.runtime.control import Limits, PoseController
 from bridgeact.runtime.objects import BUILDERS, Built
 from bridgeact.runtime.robot import Panda, pose_matrix
@@ -28,17 +26,6 @@ TABLE_COLOR = [0.72, 0.62, 0.5, 1.0]
 
 class WorldError(RuntimeError):
     pass
-
-
-def _load_egl(cid: int) -> bool:
-    egl = pkgutil.get_loader("eglRenderer")
-    if egl is None:
-        return False
-    try:
-        with quiet():
-            return p.loadPlugin(egl.get_filename(), "_eglRendererPlugin", physicsClientId=cid) >= 0
-    except Exception:  # noqa: BLE001 - plugin load failures fall back to TinyRenderer
-        return False
 
 
 class World:
@@ -57,7 +44,7 @@ class World:
             # draw visuals built from raw vertices (the fruit meshes): use EGL only past both.
             big = scn.camera.width * scn.camera.height > 320 * 240
             renderer = "egl" if big and not any(o.type == "fruit" for o in scn.objects) else "tiny"
-        self.egl = renderer == "egl" and _load_egl(cid)
+        self.egl = renderer == "egl" and load_egl(cid)
         if renderer == "egl" and not self.egl:
             raise WorldError("the EGL renderer plugin did not load; use --renderer tiny")
         half = [0.75, 0.8, 0.02]
@@ -100,9 +87,15 @@ class World:
     def settle(self, seconds: float) -> None:
         self.step(int(round(seconds * PHYSICS_HZ)))
 
-    # --- observation (what a real robot has) -------------------------------
+    # --- observation -----------------------------------------------------------
     def observe(self) -> Observation:
-        return self.camera.capture(self.sim_time, self.labels)
+        """The camera's whole frame: rgb, depth, the segmentation and its labels (privileged: the data
+        engine, fault injection and the oracle's channel read them; `RobotInterface.observe` hands a policy
+        the frame without them) and the robot's self-mask from its own model at its measured joints
+        (`robot.self_mask`; None for a robot without a model, the floating hand)."""
+        frame = self.camera.capture(self.sim_time, self.labels)
+        frame.self_mask = self.robot.self_mask(self.camera, frame.depth)
+        return frame
 
     def _labels(self) -> dict[int, str]:
         labels = {self.table: "table"}

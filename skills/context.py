@@ -8,7 +8,7 @@ import numpy as np
 import py_trees
 from py_trees.common import Status
 
-from bridgeact.spec import ObjectSpec
+from bridgeact.spec import SceneObject
 
 if TYPE_CHECKING:  # type hints only
     from bridgeact.flow.base import FlowPredictor
@@ -40,10 +40,14 @@ class Robot(Protocol):
 
 @dataclass
 class SkillContext:
+    """What a skill has: the robot (camera, its own joints, motion), the grounder, the flow predictor, and
+    each object as the plan names it (`SceneObject`: id, type, colour word) — never the scenario's
+    object specs (docs/runtime.md, "What the policy sees")."""
+
     robot: Robot
     grounder: "Grounder"
     flow: "FlowPredictor"
-    objects: dict[str, ObjectSpec]
+    objects: dict[str, SceneObject]
     seed: int = 0
     tracer: Any = None  # runtime.trace.Tracer or None
     recoveries: dict[int, list[str]] = field(default_factory=dict)
@@ -55,6 +59,12 @@ class SkillContext:
     # object id → the user's words for it (the plan's target_phrase / tool_phrase): what is grounded
     phrases: dict[str, str] = field(default_factory=dict)
     _reader: Any = field(default=None, init=False, repr=False)  # read()'s blackboard client, made on first use
+
+    def __post_init__(self) -> None:
+        for oid, o in self.objects.items():
+            if type(o) is not SceneObject or o.id != oid:
+                raise ValueError(f"`objects` must map each id to its SceneObject (id, type, colour word), "
+                                 f"got {type(o).__name__} for `{oid}`")
 
     def read(self, key: str, default: Any = None) -> Any:
         """A blackboard key read from outside a behaviour (an op's post-condition, a check) through

@@ -108,7 +108,7 @@ def test_each_subtree_carries_its_perception_constraints_unless_asked_for_the_fl
 
     tool, target, specs = _SCENES[op]
     ctx = _ctx()
-    ctx.objects.update({o.id: o for o in specs})
+    ctx.objects.update({o.id: o.scene_object() for o in specs})
     root = build_tree(ctx, [Step("grasp", tool), Step(op, target, tool, params=params)])
     execute = [n for n in root.iterate() if isinstance(n, FollowWaypoints)]
     assert execute  # hang_on: the step and its regrasp retry

@@ -11,7 +11,7 @@ from bridgeact.grounding.base import Region
 from bridgeact.skills.context import SkillContext
 from bridgeact.skills.registry import OPS
 from bridgeact.skills.state import StepState
-from bridgeact.spec import ObjectSpec, Step
+from bridgeact.spec import SceneObject, Step
 
 
 class Robot:
@@ -84,7 +84,7 @@ def _raise_tree(robot: Robot, params: dict, seed: int = 0):
     """The toy op's subtree on the fakes, the cup held (a clean blackboard) → (tree, ctx)."""
     py_trees.blackboard.Blackboard.clear()
     ctx = SkillContext(robot=robot, grounder=Grounder(robot), flow=UpFlow(),
-                       objects={"cup": ObjectSpec("cup", "cup", (0.5, 0, 0), (1, 0, 0), "red")}, seed=seed)
+                       objects={"cup": SceneObject("cup", "cup", "red")}, seed=seed)
     bb = py_trees.blackboard.Client(name="test")
     bb.register_key(key="/held", access=py_trees.common.Access.WRITE)
     bb.set("/held", "cup")

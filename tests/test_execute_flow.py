@@ -9,7 +9,7 @@ from bridgeact.skills.closed_loop import FollowWaypoints, Progress
 from bridgeact.skills.context import SkillContext
 from bridgeact.skills.registry import OPS
 from bridgeact.skills.state import StepState
-from bridgeact.spec import ObjectSpec
+from bridgeact.spec import SceneObject
 
 
 class YawLimitedRobot:
@@ -49,7 +49,7 @@ def clean_blackboard():
 
 
 def _execute(robot):
-    objs = {"cup": ObjectSpec("cup", "cup", (0.5, 0, 0), (1, 0, 0), "red")}
+    objs = {"cup": SceneObject("cup", "cup", "red")}
     ctx = SkillContext(robot=robot, grounder=None, flow=None, objects=objs)
     bb = py_trees.blackboard.Client(name="test")
     for k in ("/held", "/held_model"):

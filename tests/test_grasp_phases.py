@@ -6,7 +6,7 @@ import pytest
 from py_trees.common import Status
 
 from bridgeact.geometry.articulation import Hinge, door_top_edge
-from bridgeact.spec import ObjectSpec
+from bridgeact.spec import SceneObject
 from bridgeact.skills.context import SkillContext
 from bridgeact.skills.grasp import GraspCandidate
 from bridgeact.skills.approach import approach_legs, phase_limit_s
@@ -60,7 +60,7 @@ def _grasp(x):
 
 def test_blocked_phase_regrasps_once_then_fails_naming_the_phase():
     robot = StuckRobot()
-    ctx = SkillContext(robot=robot, grounder=None, flow=None, objects={"cup": ObjectSpec("cup", "cup", (0.5, 0, 0), (1, 0, 0), "red")})
+    ctx = SkillContext(robot=robot, grounder=None, flow=None, objects={"cup": SceneObject("cup", "cup", "red")})
     b = ExecuteGrasp(ctx, StepState(0, grasps=[_grasp(0.5), _grasp(0.55)]), "cup")
     status = Status.RUNNING
     for _ in range(400):

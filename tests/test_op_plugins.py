@@ -82,7 +82,7 @@ def test_a_toy_op_is_validated_planned_and_built_into_a_tree(toy):
         validate_steps([{"op": "raise", "target": "cup", "params": {"height_m": 2.0}}], objects)
     with pytest.raises(PlanError, match="cannot act on"):
         validate_steps([{"op": "raise", "target": "plate2"}], objects + [ObjectSpec("plate2", "hook", (0.6, 0, 0), (1, 1, 1))])
-    ctx = SkillContext(robot=None, grounder=None, flow=None, objects={o.id: o for o in objects})
+    ctx = SkillContext(robot=None, grounder=None, flow=None, objects={o.id: o.scene_object() for o in objects})
     root = build_tree(ctx, steps)
     names = [n.name for n in root.iterate()]
     assert "1: raise cup [regrasp once]" in names and "Execute flow" in names and "Re-predict flow" in names

@@ -5,7 +5,7 @@ import pytest
 from py_trees.common import Status
 
 from bridgeact.runtime.scenario import ScenarioError, load_scenario, load_scenario_text
-from bridgeact.spec import ObjectSpec, Step
+from bridgeact.spec import SceneObject, Step
 from bridgeact.skills.behaviours import PredictFlow, flow_sanity, verify_with_resample
 from bridgeact.skills.context import SkillContext
 from bridgeact.skills.grasp_behaviours import GraspLost
@@ -28,8 +28,7 @@ class FakeRobot:
 
 
 def _ctx(robot=None):
-    objs = {"cup": ObjectSpec("cup", "cup", (0.5, 0, 0), (1, 0, 0), "red"),
-            "plate": ObjectSpec("plate", "plate", (0.5, 0.2, 0), (1, 1, 1), "white")}
+    objs = {"cup": SceneObject("cup", "cup", "red"), "plate": SceneObject("plate", "plate", "white")}
     return SkillContext(robot=robot or FakeRobot(), grounder=None, flow=None, objects=objs)
 
 

@@ -71,6 +71,27 @@ class ObjectSpec:
     shape: str | None = None  # fruit: apple|orange|banana
     fixed: bool = False  # articulated furniture, hooks and buttons stand fixed
 
+    def scene_object(self) -> "SceneObject":
+        """What the default policy is told of this object: its id, type and colour word."""
+        return SceneObject(self.id, self.type, self.color_name)
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    """An object as the plan names it — all the default policy knows of it besides the camera: no
+    pose, size, yaw, joint value, contents, mass or shape (those are the scenario's, the world's side)."""
+
+    id: str
+    type: str
+    color_name: str | None = None
+
+    def __post_init__(self) -> None:
+        for key in ("id", "type"):
+            if not isinstance(getattr(self, key), str) or not getattr(self, key):
+                raise ValueError(f"`{key}` must be a non-empty string, got {getattr(self, key)!r}")
+        if self.color_name is not None and not isinstance(self.color_name, str):
+            raise ValueError(f"`color_name` must be a string or None, got {self.color_name!r}")
+
 
 @dataclass
 class RandomizeSpec:

@@ -6,7 +6,9 @@ per op and for `multi`, with the failure reasons, into a results JSON (docs/gene
 Columns (runtime/regress.py's configurations over the same scenes and seeds):
   default     the shipped defaults (learned flow, rgbd grounder, affordance policy)
   flow_alone  the learned flow with every hand-written aim/heading constraint off
-              (cut.aim=flow, hang_on.aim=flow, hang_on.heading=flow); mechanism constraints kept
+              (cut.aim=flow, hang_on.aim=flow, hang_on.heading=flow); mechanism constraints kept.
+              A scene whose plan has no cut or hang_on step is the default's configuration to the
+              letter: its default run is reported here too, marked "shared": "default"
   keypoint    flow=keypoint (the straight-line keypoint baseline)
   scripted    policy=scripted (the privileged demonstrator)
   oracle      the default with grounder=oracle (simulator segmentation)
@@ -107,6 +109,51 @@ def _commit() -> str:
         return "unknown"
 
 
+FLOW_ALONE_OPS = frozenset(k.split(".")[0] for k in FLOW_ALONE.split(","))
+
+
+def _ops_of(scn, resolve) -> set[str]:
+    return {st.op for st in resolve(scn, None)}
+
+
+def _previous(path: Path, scene_dir: Path) -> dict[tuple, dict[str, Any]]:
+    """The finished runs of an earlier results file of this benchmark, by regress's run key."""
+    from bridgeact.runtime.regress import run_key
+
+    doc = json.loads(path.read_text())
+    done = {}
+    for col, cfg in doc.get("columns", {}).items():
+        for r in doc.get("runs", {}).get(col, []):
+            if not r.get("shared") and r.get("scenario_file"):
+                done[run_key(r["scenario_file"], r["seed"], cfg, None)] = r
+    return done
+
+
+def run_columns(planned: list, seeds: int, jobs: int, previous: dict | None, resolve) -> tuple[list, bool]:
+    """→ (one report per column, interrupted). The flow-alone column differs from the default only in the
+    parameters of FLOW_ALONE_OPS: a scene whose plan has none of them is the default's run (the same
+    configuration to the letter, so the same result), reported in both and marked `shared`."""
+    from bridgeact.runtime.regress import compare
+
+    cfgs = _configs()
+    names = list(COLUMNS)
+    fa = names.index("flow_alone")
+    own = [scn for scn in planned if _ops_of(scn, resolve) & FLOW_ALONE_OPS]
+    rest = [c for i, c in enumerate(cfgs) if i != fa]
+    reports = compare(planned, seeds, jobs, rest, None, resolve, previous=previous)
+    interrupted = any(r.get("interrupted") for r in reports)
+    fa_rep = {"results": []}
+    if own and not interrupted:
+        fa_rep = compare(own, seeds, jobs, [cfgs[fa]], None, resolve, previous=previous)[0]
+        interrupted = bool(fa_rep.get("interrupted"))
+    own_names = {scn.name for scn in own}
+    default = reports[names.index("default")]
+    fa_rep["results"] = list(fa_rep["results"]) + [
+        {**r, "shared": "default"} for r in default["results"] if r["scenario"] not in own_names]
+    reports.insert(fa, fa_rep)
+    return reports, interrupted
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--split", required=True, choices=("train", "test"))
@@ -119,9 +166,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--scenes", default=None, help="keep the generated scenes in this folder (default: a temp one)")
     ap.add_argument("--json", default=None,
                     help="results file (default benchmarks/results/generated_<split>_<date>.json)")
+    ap.add_argument("--resume", action="store_true",
+                    help="take the runs already in --json (needs --scenes: run keys name the scene files)")
     a = ap.parse_args(argv)
+    if a.resume and not (a.json and a.scenes):
+        ap.error("--resume needs --json (the file to continue) and --scenes (the same scene folder)")
     from bridgeact.runtime.generate.cli import main as generate
-    from bridgeact.runtime.regress import collect, compare
+    from bridgeact.runtime.regress import collect
     from bridgeact.runtime.scenario import load_scenario
     from bridgeact.runtime.cli_commands import resolve_steps
 
@@ -133,24 +184,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         rc = generate(["--ops", "multi", *common[:1], str(a.multi_count), *common[1:]])
     if rc:
         return rc
-    scns = [load_scenario(p) for p in collect([str(out)])]
-    planned, refused = _plan_all(scns, None)
-    reports = compare(planned, a.seeds, a.jobs, _configs(), None, resolve_steps)
-    table = summarise(reports, refused, a.seeds)
     date = dt.date.today().isoformat()
     path = Path(a.json) if a.json else ROOT / "benchmarks" / "results" / f"generated_{a.split}_{date}.json"
+    previous = _previous(path, out) if a.resume and path.exists() else None
+    scns = [load_scenario(p) for p in collect([str(out)])]
+    planned, refused = _plan_all(scns, None)
+    reports, interrupted = run_columns(planned, a.seeds, a.jobs, previous, resolve_steps)
+    table = summarise(reports, refused, a.seeds)
     doc = {"benchmark": "generated", "date": date, "code": _commit(), "command": " ".join(sys.argv),
            "generator": {"split": a.split, "seed": a.seed, "ops": a.ops, "count": a.count,
                          "multi_count": a.multi_count},
            "seeds": a.seeds, "columns": {c: cfg for c, cfg in zip(COLUMNS, _configs())}, "table": table,
-           "runs": {c: rep["results"] for c, rep in zip(COLUMNS, reports)}, "planner_refused": refused}
+           "runs": {c: rep["results"] for c, rep in zip(COLUMNS, reports)}, "planner_refused": refused,
+           "interrupted": interrupted}
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(doc, indent=1) + "\n")
+    part = path.with_name(path.name + ".part")
+    part.write_text(json.dumps(doc, indent=1) + "\n")
+    part.replace(path)
     print(format_table(table))
-    print(f"\nresults: {path}")
+    print(f"\nresults: {path}" + (" (interrupted: run again with --resume to finish)" if interrupted else ""))
     if tmp is not None:
         tmp.cleanup()
-    return 0
+    return 130 if interrupted else 0
 
 
 if __name__ == "__main__":

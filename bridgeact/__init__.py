@@ -5,6 +5,7 @@ The Python API (docs/api.md), loaded on first use so that `import bridgeact` sta
     import bridgeact
     bridgeact.run_scenario("pickup_cup", seed=1).success
     bridgeact.plan("pick up the cup", "pickup_cup").steps
+    bridgeact.generate("pour", count=3, seed=0, split="train")  # generated scenes (docs/generator.md)
 
 The layers are sub-packages of this one: `bridgeact.spec` (the shared vocabulary), `bridgeact.geometry`,
 `bridgeact.grounding`, `bridgeact.flow`, `bridgeact.skills`, `bridgeact.agent` and `bridgeact.runtime`,
@@ -25,7 +26,7 @@ if not (_here / "runtime").is_dir() and (_here.parent / "runtime" / "__init__.py
 
 # public name → the module that defines it (imported on first access)
 _LAZY = {"run_scenario": "bridgeact.api", "plan": "bridgeact.api", "RunResult": "bridgeact.api",
-         "PlanResult": "bridgeact.api"}
+         "PlanResult": "bridgeact.api", "generate": "bridgeact.api", "GeneratedScene": "bridgeact.api"}
 __all__ = ["__version__", *_LAZY]
 
 

@@ -5,6 +5,7 @@
     result.success          # True / False
     result.to_json()        # the result JSON of `bridgeact run --json`
     bridgeact.plan("put the cup on the plate", "place_cup_on_plate").steps
+    scenes = bridgeact.generate("pour", count=3, seed=0, split="train", out="gen/")  # the scene generator
 
 A scenario is a path to a scenario YAML or the name of a shipped one (`bridgeact.scenarios.names()`).
 Bad input raises ValueError (a scenario error, a bad option or planner name) or
@@ -19,10 +20,8 @@ from typing import Any, Sequence
 
 from bridgeact.spec import ObjectSpec, Scenario, Step
 
-__all__ = ["PlanResult", "RunResult", "plan", "run_scenario"]
+__all__ = ["GeneratedScene", "PlanResult", "RunResult", "generate", "plan", "run_scenario"]
 
-# TODO(lead): expose `bridgeact.generate(...)` here (and in bridgeact/__init__.py's _LAZY) once the scene
-# generator (runtime/generate/, built on its own branch) is on main: a thin call into its public function.
 
 
 @dataclass(frozen=True)
@@ -145,3 +144,47 @@ def plan(instruction: str, scene: str | Path | Scenario | Sequence[ObjectSpec], 
     else:
         objects = list(scene)
     return PlanResult(instruction, plan_instruction(instruction, objects, planner or DEFAULT_PLANNER))
+
+
+@dataclass(frozen=True)
+class GeneratedScene:
+    """One generated scenario (`bridgeact generate`): its file name, the YAML text, and the steps the
+    generator's reach check followed (for `multi`, the plan the planner should find)."""
+
+    name: str  # <op>_<split>_s<seed>_<index>
+    yaml: str
+    plan: list[dict[str, Any]]
+
+    def load(self) -> Scenario:
+        """The scenario, loaded as `bridgeact run` loads a file."""
+        from bridgeact.runtime.scenario import load_scenario_text
+
+        return load_scenario_text(self.yaml, f"{self.name}.yaml")
+
+
+def generate(ops: str | Sequence[str] = "all", count: int = 1, seed: int = 0, split: str = "train",
+             out: str | Path | None = None) -> list[GeneratedScene]:
+    """`count` scenes per op of `ops` ("all", "multi", an op name, a comma list or a list of names) on the
+    `train` or `test` split, deterministic in `seed` (docs/generator.md); with `out`, also written there
+    as `bridgeact generate --out` writes them (all or nothing). Bad arguments raise ValueError."""
+    from bridgeact.runtime.generate import ranges
+    from bridgeact.runtime.generate.generator import GROUPS, generate as _generate, parse_ops
+    from bridgeact.runtime.generate.writer import WriteError, write_all
+
+    try:
+        groups = parse_ops(ops if isinstance(ops, str) else ",".join(ops))
+    except ValueError as e:
+        raise ValueError(f"`ops` {e}: write all, multi, or a comma list of: {', '.join(GROUPS)}") from None
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise ValueError(f"`count` must be an int ≥ 1, got {count!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"`seed` must be an int ≥ 0, got {seed!r}")
+    if split not in ranges.SPLITS:
+        raise ValueError(f"`split` must be one of {', '.join(ranges.SPLITS)}, got {split!r}")
+    files = _generate(groups, count, seed, split)
+    if out is not None:
+        try:
+            write_all([(g.file, g.text) for g in files], out)
+        except WriteError as e:
+            raise ValueError(f"`out`: {e}") from None
+    return [GeneratedScene(g.file.removesuffix(".yaml"), g.text, g.plan) for g in files]

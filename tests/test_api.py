@@ -75,3 +75,25 @@ def test_bad_input_raises_value_errors():
         bridgeact.run_scenario("cut_fruit", params={"cut": {"aim": "sideways"}})
     with pytest.raises(PlanRefusal):
         bridgeact.plan("paint the wall", "pickup_cup", planner="rules")
+
+
+def test_generate_matches_the_cli_and_rejects_bad_arguments(tmp_path):
+    import bridgeact
+    from bridgeact.runtime.generate.cli import main as generate_cli
+
+    scenes = bridgeact.generate(["push", "pull"], count=2, seed=3, split="test", out=tmp_path / "api")
+    assert [s.name for s in scenes] == ["push_test_s3_0000", "push_test_s3_0001", "pull_test_s3_0000",
+                                        "pull_test_s3_0001"]
+    assert generate_cli(["--ops", "push,pull", "--count", "2", "--seed", "3", "--split", "test",
+                         "--out", str(tmp_path / "cli"), "--quiet"]) == 0
+    for s in scenes:
+        assert (tmp_path / "api" / f"{s.name}.yaml").read_text() == (tmp_path / "cli" / f"{s.name}.yaml").read_text() == s.yaml
+        assert s.load().name == s.name
+    for kwargs, what in [({"ops": "fly"}, "`ops`"), ({"count": 0}, "`count`"), ({"seed": -1}, "`seed`"),
+                         ({"split": "val"}, "`split`"), ({"count": True}, "`count`")]:
+        with pytest.raises(ValueError, match=what):
+            bridgeact.generate(**{"ops": "press", **kwargs})
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(ValueError, match="`out`"):
+        bridgeact.generate("press", out=blocker / "sub")

@@ -11,14 +11,14 @@ per text in an LRU dict, so repeated instructions cost a dict look-up.
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import os
-import re
 from collections import OrderedDict
 from typing import Callable, Iterator, Sequence
 
 import torch
 from torch import Tensor
+
+from bridgeact.spec.text_hash import hashed_bag
 
 
 class TextEncoder:
@@ -57,16 +57,9 @@ class HashTextEncoder(TextEncoder):
         self.dim = dim
 
     def _encode(self, texts: list[str]) -> Tensor:
-        out = torch.zeros(len(texts), self.dim)
-        for row, text in enumerate(texts):
-            words = re.findall(r"[a-z0-9]+", text.lower())
-            for tok in words + [a + "_" + b for a, b in zip(words, words[1:])]:
-                h = int.from_bytes(hashlib.blake2b(tok.encode(), digest_size=8).digest(), "little")
-                out[row, h % self.dim] += 1.0 if (h >> 32) & 1 else -1.0
-            n = out[row].norm()
-            if n > 0:
-                out[row] /= n
-        return out
+        out = torch.tensor([hashed_bag(t, self.dim) for t in texts], dtype=torch.float32).reshape(len(texts), self.dim)
+        n = out.norm(dim=1, keepdim=True)
+        return torch.where(n > 0, out / n.clamp(min=1e-12), out)
 
 
 @contextlib.contextmanager

@@ -9,10 +9,10 @@
 """
 from __future__ import annotations
 
-import hashlib
 import os
-import re
 from typing import Sequence
+
+from bridgeact.spec.text_hash import hashed_bag
 
 
 class PhraseEncoder:
@@ -43,12 +43,7 @@ class PhraseEncoder:
         import torch
 
         if self.name == "hash":
-            out = torch.zeros(len(texts), self.dim)
-            for row, text in enumerate(texts):
-                words = re.findall(r"[a-z0-9]+", text.lower())
-                for tok in words + [a + "_" + b for a, b in zip(words, words[1:])]:
-                    h = int.from_bytes(hashlib.blake2b(tok.encode(), digest_size=8).digest(), "little")
-                    out[row, h % self.dim] += 1.0 if (h >> 32) & 1 else -1.0
+            out = torch.tensor([hashed_bag(t, self.dim) for t in texts], dtype=torch.float32).reshape(len(texts), self.dim)
             return torch.nn.functional.normalize(out, dim=-1)
         with torch.no_grad():
             tok = self.tokenizer(texts, padding=True, truncation=True, max_length=64, return_tensors="pt")

@@ -43,3 +43,22 @@ def interpolate(T0: np.ndarray, T1: np.ndarray, n: int) -> list[np.ndarray]:
         T[:3, :3], T[:3, 3] = slerp(u).as_matrix(), (1 - u) * T0[:3, 3] + u * T1[:3, 3]
         out.append(T)
     return out
+
+
+def top_down(pos, closing_yaw: float) -> np.ndarray:
+    """A top-down grasp frame at `pos`: approach (z) straight down, fingers closing along `closing_yaw`."""
+    return frame(pos, (0, 0, -1), (np.cos(closing_yaw), np.sin(closing_yaw), 0))
+
+
+def offset(T: np.ndarray, back: float) -> np.ndarray:
+    """T moved `back` metres against its approach axis."""
+    out = T.copy()
+    out[:3, 3] = T[:3, 3] - back * T[:3, 2]
+    return out
+
+
+def translated(T: np.ndarray, d) -> np.ndarray:
+    """T moved by the world vector `d` (metres), its rotation kept."""
+    out = T.copy()
+    out[:3, 3] = T[:3, 3] + np.asarray(d, float)
+    return out

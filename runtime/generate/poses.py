@@ -18,7 +18,7 @@ import numpy as np
 
 from bridgeact.runtime.generate import geometry as G
 from bridgeact.runtime.scripted.clearance import Box, first_clear_yaw
-from bridgeact.skills.poses import flip, frame, rotated_about
+from bridgeact.skills.poses import flip, frame, offset, rotated_about, top_down, translated
 from bridgeact.spec import ObjectSpec
 
 MAX_GRASP_WIDTH_M = 0.072  # the fingers open 8 cm; keep 4 mm each side
@@ -35,22 +35,6 @@ class State:
     xy: dict[str, tuple[float, float]] = field(default_factory=dict)  # where each object stands now
     joint: dict[str, float] = field(default_factory=dict)  # furniture joint fractions now
     held: str | None = None
-
-
-def top_down(pos, closing_yaw: float) -> np.ndarray:
-    return frame(pos, (0, 0, -1), (math.cos(closing_yaw), math.sin(closing_yaw), 0))
-
-
-def offset(T: np.ndarray, back: float) -> np.ndarray:
-    out = T.copy()
-    out[:3, 3] = T[:3, 3] - back * T[:3, 2]
-    return out
-
-
-def moved(T: np.ndarray, d) -> np.ndarray:
-    out = T.copy()
-    out[:3, 3] = T[:3, 3] + np.asarray(d, float)
-    return out
 
 
 def _xy(o: ObjectSpec, st: State) -> np.ndarray:
@@ -188,5 +172,5 @@ def arc(o: ObjectSpec, T0: np.ndarray, f0: float, f1: float, n: int = 2) -> list
     dq = (f1 - f0) * (hi - lo)
     p, axis = G.hinge(o)
     if o.type == "drawer":
-        return [moved(T0, axis * dq * k / n) for k in range(1, n + 1)]
+        return [translated(T0, axis * dq * k / n) for k in range(1, n + 1)]
     return [rotated_about(T0, axis, dq * k / n, p) for k in range(1, n + 1)]

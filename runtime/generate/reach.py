@@ -18,7 +18,7 @@ from bridgeact.runtime.generate import geometry as G
 from bridgeact.runtime.generate import kinematics
 from bridgeact.runtime.generate.poses import (
     FREE_YAWS, HOME_YAW, POUR_ANGLE, PULL_TO, TIP, State, approach, arc, flip, grasp_pose, grasp_style, handle_grasp,
-    interp, moved, offset, top_down,
+    interp, offset, top_down, translated,
 )
 from bridgeact.runtime.scripted.clearance import first_clear_yaw, hand_hits
 from bridgeact.runtime.scripted.hang_on import gap_xy
@@ -96,7 +96,7 @@ def open_(objs, st, step, nxt):
             c = G.moving_frame(o, f) @ np.array([0.016 - press, 0.0, hd - 0.03, 1.0])
             return top_down(c[:3] + np.array([0, 0, TIP]), HOME_YAW)
 
-        down = [moved(tcp_at(PULL_TO), (0, 0, 0.08)), tcp_at(PULL_TO), tcp_at((PULL_TO + goal) / 2, 0.008),
+        down = [translated(tcp_at(PULL_TO), (0, 0, 0.08)), tcp_at(PULL_TO), tcp_at((PULL_TO + goal) / 2, 0.008),
                 tcp_at(goal, 0.008)]
         return [approach(T) + arc(o, T, f0, PULL_TO) + down for T in (T0, flip(T0))]
     return [approach(T) + arc(o, T, f0, goal) for T in (T0, flip(T0))]
@@ -117,7 +117,7 @@ def pickup(objs, st, step, nxt):
         return g
     h = float(affordance_params("pickup", step.get("params"))["height_m"])
     st.held = step["target"]
-    return [approach(T) + [moved(T, (0, 0, h))] for T in g]
+    return [approach(T) + [translated(T, (0, 0, h))] for T in g]
 
 
 def pull(objs, st, step, nxt):
@@ -133,7 +133,7 @@ def pull(objs, st, step, nxt):
     if isinstance(g, str):
         return g
     st.xy[o.id] = tuple(_xy(o, st) + np.array([-dist, 0.0]))
-    return [approach(T) + [moved(T, (-(dist + 0.01), 0, 0.004)), moved(T, (-(dist + 0.01), 0, 0.1))] for T in g]
+    return [approach(T) + [translated(T, (-(dist + 0.01), 0, 0.004)), translated(T, (-(dist + 0.01), 0, 0.1))] for T in g]
 
 
 def _extent(o: ObjectSpec, d: np.ndarray) -> float:
@@ -164,8 +164,8 @@ def push(objs, st, step, nxt):
     T0 = top_down(start, math.atan2(d[1], d[0]) + math.pi / 2)
     out = []
     for T in (T0, flip(T0)):
-        end = moved(T, (*(d * (dist + 0.035)), 0.0))
-        out.append([moved(T, (0, 0, 0.08)), T, end, moved(end, (*(-d * 0.02), 0.08))])
+        end = translated(T, (*(d * (dist + 0.035)), 0.0))
+        out.append([translated(T, (0, 0, 0.08)), T, end, translated(end, (*(-d * 0.02), 0.08))])
     return out
 
 
@@ -191,9 +191,9 @@ def place(objs, st, step, nxt):
     st.xy[tool.id], st.held = tuple(c_t), None
     out = []
     for T in g:
-        over = moved(T, (*(c_t - c), lift))
-        low = moved(T, (*(c_t - c), goal))
-        out.append(approach(T) + [moved(T, (0, 0, lift)), over, low, offset(low, 0.10)])
+        over = translated(T, (*(c_t - c), lift))
+        low = translated(T, (*(c_t - c), goal))
+        out.append(approach(T) + [translated(T, (0, 0, lift)), over, low, offset(low, 0.10)])
     return out
 
 
@@ -221,9 +221,9 @@ def pour(objs, st, step, nxt):
     st.held = tool.id
     out = []
     for T in grasps:
-        over = moved(moved(T, (0, 0, lift)), goal - lip)
+        over = translated(translated(T, (0, 0, lift)), goal - lip)
         tilt = Track(rotated_about(over, axis, POUR_ANGLE * k / (TRACK_POINTS - 1), goal) for k in range(TRACK_POINTS))
-        out.append(approach(T) + [moved(T, (0, 0, lift)), tilt])
+        out.append(approach(T) + [translated(T, (0, 0, lift)), tilt])
     return out
 
 
@@ -294,9 +294,9 @@ def hang_on(objs, st, step, nxt):
         ang = math.atan2(float(np.cross(w, [0, 0, -1.0]) @ e), float(w @ np.array([0, 0, -1.0])))
         T_rest = tcp_for(rest)
         swing = [rotated_about(T_rest, e, ang * k / 2, contact) for k in (1, 2)]
-        up = moved(T, (0, 0, over - hole[2])) if crosses else moved(T, (0, 0, lift))
+        up = translated(T, (0, 0, over - hole[2])) if crosses else translated(T, (0, 0, lift))
         to = tcp_for(np.r_[beyond[:2], over]) if crosses else tcp_for(np.r_[beyond[:2], z_in + 0.05])
-        out.append(approach(T) + [moved(T, (0, 0, lift)), Track(interp(up, to, TRACK_POINTS)),
+        out.append(approach(T) + [translated(T, (0, 0, lift)), Track(interp(up, to, TRACK_POINTS)),
                                   tcp_for(np.r_[beyond[:2], z_in + 0.05]),
                                   tcp_for(np.r_[beyond[:2], z_in]), tcp_for(np.r_[on[:2], z_in]), T_rest] + swing)
     return out
@@ -334,7 +334,7 @@ def cut(objs, st, step, nxt):
             low = tcp_for(R_bl, 0.003)
             if hand_hits(low[:3, 3], math.atan2(low[1, 1], low[0, 1]), obstacles):
                 continue
-            turn = Track(interp(moved(T, (0, 0, lift)), tcp_for(R_bl, top + 0.05), TRACK_POINTS))
+            turn = Track(interp(translated(T, (0, 0, lift)), tcp_for(R_bl, top + 0.05), TRACK_POINTS))
             out.append(approach(T) + [turn, tcp_for(R_bl, top + 0.015), tcp_for(R_bl, 0.003, 0.012),
                                       tcp_for(R_bl, 0.003, -0.012)])
     return out or "the hand would run into a neighbour at every blade heading"

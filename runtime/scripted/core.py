@@ -26,7 +26,7 @@ from bridgeact.runtime.control import Unreachable
 from bridgeact.runtime.props_state import part_frame
 from bridgeact.runtime.shapes import link_frame
 from bridgeact.spec import Step
-from bridgeact.skills.poses import flip, frame, rotated_about
+from bridgeact.skills.poses import flip, frame, offset, rotated_about, top_down, translated
 
 rotate_about = rotated_about  # the scripted skills' name for it
 
@@ -184,23 +184,6 @@ class ScriptBehaviour(py_trees.behaviour.Behaviour):
 # --- geometry ----------------------------------------------------------------------------------
 def rot_dist(A: np.ndarray, B: np.ndarray) -> float:
     return float(Rotation.from_matrix(A[:3, :3].T @ B[:3, :3]).magnitude())
-
-
-def top_down(pos, closing_yaw: float) -> np.ndarray:
-    return frame(pos, (0, 0, -1), (np.cos(closing_yaw), np.sin(closing_yaw), 0))
-
-
-def offset(T: np.ndarray, back: float) -> np.ndarray:
-    """T moved `back` metres against its approach axis."""
-    out = T.copy()
-    out[:3, 3] = T[:3, 3] - back * T[:3, 2]
-    return out
-
-
-def translated(T: np.ndarray, d) -> np.ndarray:
-    out = T.copy()
-    out[:3, 3] = T[:3, 3] + np.asarray(d, float)
-    return out
 
 
 def _ik_ok(res) -> bool:

@@ -26,53 +26,36 @@ simulated time), set by :meth:`Tracer.set_time`. Entity layout (see docs/tracing
 Every recording carries a blueprint (runtime/trace_layout.py: `blueprint()`, the viewer's layout): the 3D
 world, the camera's RGB and depth, the behaviour tree as a state timeline, events as text (docs/tracing.md).
 
-Only the runtime's trace modules (this one, trace_layout, trace_plot) import rerun.
+The behaviour tree's half of the logging is runtime/trace_tree.py (`TreeTrace`). Only the runtime's trace
+modules (this one, trace_tree, trace_layout, trace_plot) import rerun.
 """
 
 from __future__ import annotations
 
 import os
-import re
 import uuid
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-from bridgeact.runtime.trace_layout import STATUS_COLOR, blueprint  # the viewer layout
-
-if TYPE_CHECKING:  # pragma: no cover
-    import py_trees
+from bridgeact.runtime.trace_layout import blueprint  # the viewer layout
+from bridgeact.runtime.trace_tree import STATUS_VALUE, TreeTrace, _NodeState, sanitize_part
 
 __all__ = ["Tracer", "blueprint", "entity_paths", "sanitize_part", "STATUS_VALUE"]
-
-#: Scalar value logged for each py_trees status name.
-STATUS_VALUE = {"INVALID": 0.0, "RUNNING": 1.0, "SUCCESS": 2.0, "FAILURE": -1.0}
 
 _LEVELS = {
     "TRACE": "TRACE", "DEBUG": "DEBUG", "INFO": "INFO", "WARN": "WARN", "WARNING": "WARN",
     "ERROR": "ERROR", "CRITICAL": "CRITICAL", "FATAL": "CRITICAL",
 }
-_UNSAFE = re.compile(r"[^A-Za-z0-9_\-.]+")
 
-# Flush buffered per-node status scalars (columnar send) every this many ticks.
-_SCALAR_FLUSH_TICKS = 50
 # TCP path: a new point only after this much motion; the strip is re-sent at most every
 # _PATH_RESEND_TICKS ticks (it is O(points) to send), and holds at most _PATH_MAX points.
 _PATH_MIN_STEP_M = 0.002
 _PATH_RESEND_TICKS = 5
 _PATH_MAX = 2000
 _POSE_EPS = 1e-5
-# Tree text re-rendered for feedback-message-only changes at most this often (ticks).
-_TEXT_MIN_TICKS = 5
 
-
-def sanitize_part(name: str) -> str:
-    """One readable entity-path part: runs of unsafe characters become '_'."""
-    part = _UNSAFE.sub("_", str(name)).strip("_") or "node"
-    if part in (".", ".."):
-        part = "node"
-    return part
 
 
 def _entity(path: str) -> str:
@@ -94,23 +77,7 @@ def _colors_u8(colors: np.ndarray | None, n: int) -> np.ndarray | None:
     return c
 
 
-def _status_name(node: Any) -> str:
-    status = getattr(node, "status", None)
-    return getattr(status, "name", str(status))
-
-
-class _NodeState:
-    __slots__ = ("entity", "status", "ticks", "times", "values")
-
-    def __init__(self, entity: str) -> None:
-        self.entity = entity
-        self.status = "INVALID"
-        self.ticks: list[int] = []
-        self.times: list[float] = []
-        self.values: list[float] = []
-
-
-class Tracer:
+class Tracer(TreeTrace):
     """Writes a Rerun recording of one run; ``path=None`` makes every method a no-op."""
 
     def __init__(self, path: str | None, run_name: str = "bridgeact",
@@ -165,91 +132,6 @@ class Tracer:
         self.sim_time_s = float(sim_time_s)
         self._rec.set_time("tick", sequence=self.tick)
         self._rec.set_time("sim_time", duration=self.sim_time_s)
-
-    # ------------------------------------------------------------------ tree
-    def _node_state(self, node: Any, parent_entity: str) -> _NodeState:
-        key = getattr(node, "id", None) or id(node)
-        st = self._nodes.get(key)
-        if st is None:
-            base = f"{parent_entity}/{sanitize_part(node.name)}"
-            entity, k = base, 1
-            while entity in self._used_paths:
-                entity = f"{base}_{k}"
-                k += 1
-            self._used_paths.add(entity)
-            st = self._nodes[key] = _NodeState(entity)
-        return st
-
-    def log_tree(self, root: "py_trees.behaviour.Behaviour") -> None:
-        """Call once per tick, after ``root.tick_once()``."""
-        if not self.enabled or self._closed:
-            return
-        rr, rec = self._rr, self._rec
-        tick, t = self.tick, self.sim_time_s
-        sig: list[tuple] = []
-        stack = [(root, "/bt")]
-        while stack:
-            node, parent_entity = stack.pop()
-            st = self._node_state(node, parent_entity)
-            status = _status_name(node)
-            msg = str(getattr(node, "feedback_message", "") or "")
-            sig.append((st.entity, status, msg))
-            if status != st.status:
-                text = f"{st.status} → {status}" + (f": {msg}" if msg else "")
-                state = status if status in STATUS_COLOR else ""  # "": the lane ends (INVALID)
-                rec.log(st.entity, rr.TextLog(text, level="WARN" if status == "FAILURE" else "INFO"),
-                        rr.StateChange(state=[state]))
-            if status != "INVALID" or st.status != "INVALID":
-                # every tick while not INVALID, plus one 0 when the node goes INVALID
-                st.ticks.append(tick)
-                st.times.append(t)
-                st.values.append(STATUS_VALUE.get(status, 0.0))
-            st.status = status
-            children = getattr(node, "children", None) or []
-            stack.extend((c, st.entity) for c in reversed(children))
-        sig_t = tuple(sig)
-        if sig_t != self._tree_sig:
-            # A status/structure change re-renders at once; a change of feedback messages
-            # only is re-rendered at most every _TEXT_MIN_TICKS ticks (and at close).
-            status_sig = tuple(x[:2] for x in sig_t)
-            if (status_sig != self._tree_status_sig or self._text_tick is None
-                    or tick - self._text_tick >= _TEXT_MIN_TICKS):
-                self._log_tree_text(root, sig_t, status_sig)
-            else:
-                self._text_pending = root
-        if tick - self._scalar_flush_tick >= _SCALAR_FLUSH_TICKS:
-            self._flush_scalars()
-
-    def _log_tree_text(self, root: Any, sig: tuple, status_sig: tuple) -> None:
-        import py_trees
-
-        self._tree_sig, self._tree_status_sig = sig, status_sig
-        self._text_tick, self._text_pending = self.tick, None
-        text = py_trees.display.unicode_tree(root, show_status=True)
-        self._rec.log("/bt_text", self._rr.TextDocument(text, media_type=self._rr.MediaType.TEXT))
-
-    def _flush_scalars(self) -> None:
-        rr = self._rr
-        for st in self._nodes.values():
-            if not st.ticks:
-                continue
-            self._rec.send_columns(
-                st.entity,
-                indexes=[rr.TimeColumn("tick", sequence=st.ticks),
-                         rr.TimeColumn("sim_time", duration=st.times)],
-                columns=rr.Scalars.columns(scalars=np.asarray(st.values, dtype=np.float64)),
-            )
-            st.ticks, st.times, st.values = [], [], []
-        g_ticks, g_times, g_vals = self._gripper
-        if g_ticks:
-            self._rec.send_columns(
-                "/robot/gripper_width",
-                indexes=[rr.TimeColumn("tick", sequence=g_ticks),
-                         rr.TimeColumn("sim_time", duration=g_times)],
-                columns=rr.Scalars.columns(scalars=np.asarray(g_vals, dtype=np.float64)),
-            )
-            self._gripper = ([], [], [])
-        self._scalar_flush_tick = self.tick
 
     # ---------------------------------------------------------------- camera
     def log_camera(self, tick: int, rgb: np.ndarray, depth: np.ndarray, K: np.ndarray,

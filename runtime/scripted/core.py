@@ -26,7 +26,7 @@ from bridgeact.runtime.control import Unreachable
 from bridgeact.runtime.props_state import part_frame
 from bridgeact.runtime.shapes import link_frame
 from bridgeact.spec import Step
-from bridgeact.skills.poses import flip, frame, offset, rotated_about, top_down, translated
+from bridgeact.skills.poses import flip, frame, offset, rotated_about, top_down, translated  # noqa: F401 (the scripted ops import these from here)
 
 rotate_about = rotated_about  # the scripted skills' name for it
 

@@ -62,3 +62,30 @@ def test_bad_input_exits_2_naming_the_file(tmp_path, capsys):
 def test_the_readme_table_matches_its_results_json():
     assert rt.main(["--check"]) == 0, "README.md's results table is stale: run python scripts/results_table.py"
     assert rt.main(["--check", "--readme", str(ROOT / "docs" / "runtime.md")]) == 0, "docs/runtime.md's table is stale"
+
+
+GENERATED = {"benchmark": "generated", "seeds": 1, "generator": {"split": "test", "seed": 5, "count": 2, "multi_count": 1},
+             "columns": {c: {} for c in ("default", "flow_alone", "keypoint", "scripted", "oracle")},
+             "table": {"multi": {c: {"success": 0, "runs": 1, "failures": {}} for c in ("default", "flow_alone", "keypoint",
+                                                                                        "scripted", "oracle")},
+                       "cut": {"default": {"success": 2, "runs": 2}, "flow_alone": {"success": 1, "runs": 2},
+                               "keypoint": {"success": 0, "runs": 2}, "scripted": {"success": 2, "runs": 2},
+                               "oracle": {"success": 1, "runs": 2}}}}
+
+
+def test_a_generated_benchmark_renders_per_op_into_its_own_block(tmp_path):
+    data = tmp_path / "gen.json"
+    data.write_text(json.dumps(GENERATED))
+    text = rt.render(rt.load_report(data), "gen.json").splitlines()
+    assert text[0] == ("| op | default | learned flow alone | keypoint flow (baseline) | scripted demonstrator (privileged) "
+                       "| oracle grounder (privileged) |")
+    assert text[2] == "| cut | 2/2 | 1/2 | 0/2 | 2/2 | 1/2 |" and text[3] == "| multi | 0/1 | 0/1 | 0/1 | 0/1 | 0/1 |"
+    assert text[4] == "| **total** | **2/3** | **1/3** | **0/3** | **2/3** | **1/3** |"
+    assert "`test` split, generator seed 5, 2 scenes per op, 1 multi" in text[-1]
+    readme = tmp_path / "README.md"
+    readme.write_text(f"{rt.BEGIN}\nten ops\n{rt.END}\n\n<!-- generated:begin -->\nold\n<!-- generated:end -->\n")
+    assert rt.main([str(data), "--readme", str(readme), "--block", "generated"]) == 0
+    out = readme.read_text()
+    assert "ten ops" in out and "| cut | 2/2 |" in out and "old" not in out
+    assert rt.main(["--check", "--readme", str(readme), "--block", "generated"]) == 0
+    assert rt.main(["--check", "--readme", str(readme), "--block", "Bad Name"]) == 2

@@ -33,9 +33,8 @@ from torch import Tensor, nn
 
 from bridgeact.flow.base import FlowPredictor, FlowQuery
 from bridgeact.flow.config import FlowConfig
-from bridgeact.flow.model.network import CrossRole, FlowNet, make_offset_embed
+from bridgeact.flow.model.network import FlowNet, add_condition_modules
 from bridgeact.flow.model.predictor import DiffusionFlow
-from bridgeact.flow.model.pointnext import PointNeXtQuery
 
 log = logging.getLogger(__name__)
 
@@ -62,12 +61,7 @@ class CVAENet(nn.Module):
         mc = cfg.model
         self.cfg = mc  # FlowNet.condition reads self.cfg (a ModelConfig)
         self.z_dim, self.hidden, self.m = z_dim, hidden, mc.m
-        self.encoder = PointNeXtQuery(mc)
-        c_in = self.encoder.out_dim + (mc.text_dim if mc.late_text else 0)
-        c_in += self.encoder.global_dim if mc.global_context else 0
-        self.fuse = nn.Sequential(nn.Linear(c_in, mc.d_cond), nn.GELU(), nn.Linear(mc.d_cond, mc.d_cond))
-        self.offset_embed = make_offset_embed(mc)
-        self.cross = CrossRole(mc) if mc.cross_role else None
+        add_condition_modules(self, mc)
         self.posterior = _mlp(mc.d_cond + 3 * mc.m, hidden, 2 * z_dim)
         self.decoder = _mlp(mc.d_cond + z_dim, hidden, 3 * mc.m, layers=3)
 

@@ -76,16 +76,23 @@ class Denoiser(nn.Module):
         return self.out(self.norm(h[:, 1:]))
 
 
+def add_condition_modules(net: nn.Module, cfg: ModelConfig) -> None:
+    """The conditioning that `FlowNet.condition` runs, on `net`: `encoder` (PointNeXtQuery), `fuse` (its
+    features, late text and global context → d_cond), `offset_embed`, `cross` (CrossRole or None). FlowNet and
+    the CVAE baseline both have it; the attribute names are their checkpoints' keys."""
+    net.encoder = PointNeXtQuery(cfg)
+    c_in = net.encoder.out_dim + (cfg.text_dim if cfg.late_text else 0)
+    c_in += net.encoder.global_dim if cfg.global_context else 0
+    net.fuse = nn.Sequential(nn.Linear(c_in, cfg.d_cond), nn.GELU(), nn.Linear(cfg.d_cond, cfg.d_cond))
+    net.offset_embed = make_offset_embed(cfg)
+    net.cross = CrossRole(cfg) if cfg.cross_role else None
+
+
 class FlowNet(nn.Module):
     def __init__(self, cfg: ModelConfig) -> None:
         super().__init__()
         self.cfg = cfg
-        self.encoder = PointNeXtQuery(cfg)
-        c_in = self.encoder.out_dim + (cfg.text_dim if cfg.late_text else 0)
-        c_in += self.encoder.global_dim if cfg.global_context else 0
-        self.fuse = nn.Sequential(nn.Linear(c_in, cfg.d_cond), nn.GELU(), nn.Linear(cfg.d_cond, cfg.d_cond))
-        self.offset_embed = make_offset_embed(cfg)
-        self.cross = CrossRole(cfg) if cfg.cross_role else None
+        add_condition_modules(self, cfg)
         self.denoiser = Denoiser(cfg)
 
     def condition(self, scene: Tensor, queries: Tensor, roles: Tensor, text: Tensor) -> Tensor:

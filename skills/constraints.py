@@ -3,7 +3,7 @@
 Each constraint maps the waypoints `FollowWaypoints` derived from a flow prediction (T_world_ee per
 frame) and the pose the prediction started from (`T0`, T_world_ee) to the waypoints the situation
 allows; the flow still decides where the hand goes along the allowed motion. Here: the rules any op
-may use (reach, a planar slide, a hinge's arc, a chain of constraints); the aims of one op live in its
+may use (reach, a planar slide, a slide along a direction, a hinge's arc, a chain of constraints); the aims of one op live in its
 module (hang_on's ring on the peg, cut's blade through the fruit).
 """
 from __future__ import annotations
@@ -58,6 +58,28 @@ def slide_in_plane(waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarr
         V[:2, 3] = W[:2, 3]
         out.append(V)
     return out
+
+
+@dataclass(frozen=True)
+class SlideAlong:
+    """A push along a commanded horizontal direction (`read_u()` → (3,) world, or None: slide in the
+    plane as the flow moves): each T_world_ee keeps T0's height and orientation and moves from T0 along
+    it by as far as the flow's waypoint moved horizontally (the flow decides how far and when; the step's
+    direction, which the flow's text does not carry, the way), never back behind T0."""
+
+    read_u: Callable[[], np.ndarray | None]
+
+    def __call__(self, waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
+        u = self.read_u()
+        if u is None or float(np.linalg.norm(u[:2])) < 1e-9:
+            return slide_in_plane(waypoints, T0)
+        u = np.array([u[0], u[1], 0.0]) / float(np.linalg.norm(u[:2]))
+        out = []
+        for W in waypoints:
+            V = T0.copy()
+            V[:3, 3] += u * float(np.linalg.norm(W[:2, 3] - T0[:2, 3]))
+            out.append(V)
+        return out
 
 
 def about_hinge(waypoints: list[np.ndarray], T0: np.ndarray, point: np.ndarray, axis: np.ndarray,

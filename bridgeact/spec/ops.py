@@ -109,7 +109,10 @@ AFFORDANCES: dict[str, tuple[ParamSpec, ...]] = {
     "close": (_P("fraction", float, 0.05, 0.0, 0.95, help="joint fraction to reach"),),
     "push": (_P("distance_m", float, 0.1, 0.01, 0.4, help="how far the target moves"),
              _P("direction", str, "away_from_robot", choices=("away_from_robot", "toward_robot", "left", "right"),
-                help="the way the target is pushed")),
+                help="the way the target is pushed"),
+             _P("aim", str, "direction", choices=("direction", "flow"),
+                help="which way the hand slides: along `direction` as far as the flow moves it, or where "
+                     "the flow moves it on the table")),
     "pull": (_P("distance_m", float, 0.12, 0.01, 0.4, help="how far the target comes toward the robot"),),
     "pour": (_P("angle_deg", float, 110.0, 45.0, 160.0, help="tilt angle"),),
     "press": (),

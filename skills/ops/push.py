@@ -7,7 +7,7 @@ import numpy as np
 from bridgeact.geometry.shapes import push_contact, push_direction
 from bridgeact.grounding.base import GroundingError
 from bridgeact.skills.behaviours import observe_region
-from bridgeact.skills.constraints import Constraint, slide_in_plane
+from bridgeact.skills.constraints import Constraint, SlideAlong, slide_in_plane
 from bridgeact.skills.context import SkillContext
 from bridgeact.skills.grasp import grasp_pose
 from bridgeact.skills.plugin import FlowOp, PostCondition
@@ -38,7 +38,14 @@ class Push(FlowOp):
         ctx.robot.set_gripper(0.0)  # a closed hand is the pusher
 
     def constraint(self, ctx: SkillContext, state: StepState, step: Step) -> Constraint | None:
-        return slide_in_plane  # a pushed object slides on its support, the hand at the contact height
+        """A pushed object slides on its support, the hand at the contact height: along the step's direction
+        (`aim: direction`), or wherever the flow moves the hand in that plane (`aim: flow`)."""
+        if self.value(step, "aim") == "flow":
+            return slide_in_plane
+
+        def direction() -> np.ndarray | None:  # the target's centroid at the step's start fixes toward/away
+            return None if state.target0 is None else push_direction(self.value(step, "direction"), state.target0)
+        return SlideAlong(direction)
 
     def post_condition(self, ctx: SkillContext, state: StepState, step: Step) -> PostCondition:
         dist = float(self.value(step, "distance_m"))

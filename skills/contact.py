@@ -16,6 +16,7 @@ from py_trees.common import Status
 from bridgeact.grounding.base import GroundingError, Region
 from bridgeact.skills.behaviours import StepBehaviour
 from bridgeact.skills.context import SkillContext
+from bridgeact.skills.poses import flip
 from bridgeact.skills.state import StepState
 
 HOVER_M = 0.06  # the hand comes down onto the pre-contact pose from this far above it
@@ -44,10 +45,15 @@ class PreContact(StepBehaviour):
             self.error = str(e)
 
     def _hover(self, target: np.ndarray) -> None:
-        """Plan the pre-contact pose T on the target points and go to HOVER_M above it."""
+        """Plan the pre-contact pose T on the target points and go to HOVER_M above it; the closed hand is
+        symmetric about its approach axis, so where the arm cannot reach the pose or its hover within its
+        joint limits, the same pose turned 180° about that axis."""
         self.T = self.pose(target)
         hover = self.T.copy()
         hover[2, 3] += HOVER_M
+        r = self.ctx.robot
+        if not r.reachable_chain([hover, self.T]) and r.reachable_chain([flip(hover), flip(self.T)]):
+            self.T, hover = flip(self.T), flip(hover)
         self.ctx.robot.move_to(hover, speed=0.8)
         self.feedback_message = "to " + ", ".join(f"{v:.3f}" for v in self.T[:3, 3])
 

@@ -94,21 +94,27 @@ def support_z(obs, xy: np.ndarray) -> float | None:
 
 @dataclass(frozen=True)
 class BladeThroughTarget:
-    """cut: the blade comes down through the seen fruit's centre. Each waypoint is shifted horizontally
-    across the blade (along its plane's normal) by the seen centre's offset from the blade's plane with
-    the hand there, and along the blade only as far as keeps that centre within `span` (fractions of
-    the seen blade from its heel: the handle does not come down on the fruit, the tip is not cut with);
-    ramped over the prediction's waypoints, at most `max_shift_m`. The flow decides the stroke (where
-    along the blade within the span, how deep, when it stops), the fruit where across it the blade
-    comes down. Both from the camera: `read_knife(T_world_ee)` → the held knife's points (N, 3) with the
-    hand at that pose (the grasp-time model), `read_target()` → the fruit's points (M, 3) at the step's
-    start; either None: the waypoints are kept."""
+    """cut: the blade comes down through the seen fruit's centre, from above it. Each waypoint is shifted
+    horizontally across the blade (along its plane's normal) by the seen centre's offset from the blade's
+    plane with the hand there, and along the blade only as far as keeps that centre within `span`
+    (fractions of the seen blade from its heel: the handle does not come down on the fruit, the tip is not
+    cut with); ramped over the prediction's waypoints, at most `max_shift_m`. A waypoint that leaves the
+    blade short of over the centre (more than `over_frac` of the fruit's seen half width of the shift still to go) is raised until the
+    blade's lowest point clears the fruit's seen top by `clear_m`, and the first waypoint over the centre
+    after one beside it is preceded by the same pose raised so: the edge comes onto the fruit from above
+    and strokes down through it, never in from the side below its top (the fruit is not split so). The
+    flow decides the stroke (where along the blade within the span, how deep, when it stops), the fruit
+    where across it the blade comes down. Both from the camera: `read_knife(T_world_ee)` → the held
+    knife's points (N, 3) with the hand at that pose (the grasp-time model), `read_target()` → the fruit's
+    points (M, 3) at the step's start; either None: the waypoints are kept."""
     relaxable = True  # FollowWaypoints drops it for a prediction the arm cannot follow
 
     read_knife: Callable[[np.ndarray], np.ndarray | None]
     read_target: Callable[[], np.ndarray | None]
     span: tuple[float, float] = (0.3, 0.8)
     max_shift_m: float = 0.05  # per prediction, either way
+    over_frac: float = 0.5  # over the fruit: within this fraction of its seen half width of the centre
+    clear_m: float = 0.01
 
     def __call__(self, waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
         knife, fruit = self.read_knife(T0), self.read_target()
@@ -121,22 +127,43 @@ class BladeThroughTarget:
         heel0 = np.array([*(hc[:2] + u0[:2] * bs.min()), 0.0])
         length = float(np.ptp(bs))
         p0 = knife[blade].mean(0)  # a point of the blade's plane
-        centre = footprint(fruit)[0]  # (2,) xy, as the keypoint flow aims
-        out, n = [], len(waypoints)
-        for k, W in enumerate(waypoints):
-            M = W @ np.linalg.inv(T0)  # T0 → W, world frame
+        centre, half_w = footprint(fruit)  # (2,) xy, as the keypoint flow aims; half its narrower extent
+        band = self.over_frac * half_w  # the blade is over the fruit within this of its centre
+        top = float(np.percentile(fruit[:, 2], 95)) + self.clear_m
+
+        def offset(M: np.ndarray) -> np.ndarray:
+            """(2,) the shift that brings the blade over the centre with the hand moved by M (world, T0 → W)."""
             u = (M[:3, :3] @ u0)[:2]
             u /= max(float(np.linalg.norm(u)), 1e-9)
             nk = np.array([-u[1], u[0]])  # the blade plane's horizontal normal
             across = float((centre - (M[:3, :3] @ p0 + M[:3, 3])[:2]) @ nk)
             a = float((centre - (M[:3, :3] @ heel0 + M[:3, 3])[:2]) @ u)  # the centre along the blade
-            along = a - float(np.clip(a, self.span[0] * length, self.span[1] * length))
-            d = across * nk + along * u
-            d *= min(1.0, self.max_shift_m / max(float(np.linalg.norm(d)), 1e-9)) * (k + 1) / n
+            return across * nk + (a - float(np.clip(a, self.span[0] * length, self.span[1] * length))) * u
+
+        out, n = [], len(waypoints)
+        over_before = float(np.linalg.norm(offset(np.eye(4)))) <= band
+        for k, W in enumerate(waypoints):
+            M = W @ np.linalg.inv(T0)  # T0 → W, world frame
+            full = offset(M)
+            d = full * min(1.0, self.max_shift_m / max(float(np.linalg.norm(full)), 1e-9)) * (k + 1) / n
             V = W.copy()
             V[:2, 3] += d
+            over = float(np.linalg.norm(full - d)) <= band
+            low = top - _lowest(knife, V @ np.linalg.inv(T0))  # how far the blade is below the clear height
+            if not over and low > 0:
+                V[2, 3] += low
+            elif over and not over_before and low > 0:  # onto the fruit from above, then down
+                A = V.copy()
+                A[2, 3] += low
+                out.append(A)
+            over_before = over
             out.append(V)
         return out
+
+
+def _lowest(points: np.ndarray, M: np.ndarray) -> float:
+    """The lowest z of `points` (N, 3, world) moved by the world-frame transform M (4, 4)."""
+    return float((points @ M[:3, :3].T + M[:3, 3])[:, 2].min())
 
 
 def knife_points(region: np.ndarray, obs, table_z: float = 0.0) -> np.ndarray:

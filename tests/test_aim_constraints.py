@@ -58,6 +58,45 @@ def test_blade_through_target_shifts_the_stroke_across_the_blade_onto_the_seen_c
     assert BladeThroughTarget(lambda T: None, lambda: fruit)(W, T0) == W  # no knife held
 
 
+def test_blade_through_target_comes_onto_a_far_fruit_from_above_it():
+    from bridgeact.skills.ops.cut import BladeThroughTarget
+
+    T0 = frame([0.35, 0.0, 0.03], [0, 0, -1.0], [0, 1.0, 0])  # the knife just lifted off the table
+    at = _held(_knife() + [0, 0, 0.01], T0)
+    fruit = _fruit((0.47, 0.15))  # 15 cm beside the blade's plane: beyond one prediction's 5 cm shift
+    top = float(np.percentile(fruit[:, 2], 95))
+    W = [T0.copy() for _ in range(3)]
+    for k, V in enumerate(W):
+        V[:3, 3] += [0.0, 0.01 * (k + 1), 0.0]  # the flow carries the knife sideways, low
+    out = BladeThroughTarget(at, lambda: fruit)(W, T0)
+    assert len(out) == 3
+    for V, Wk in zip(out, W):
+        assert at(V)[:, 2].min() == pytest.approx(top + 0.01, abs=1e-6)  # the blade raised over the fruit's top
+        assert np.allclose(V[:3, :3], Wk[:3, :3])
+    near = _fruit((0.47, 0.06))  # within reach of this prediction's shift: onto it from above, then down
+    out = BladeThroughTarget(at, lambda: near)(W, T0)
+    clear = float(np.percentile(near[:, 2], 95)) + 0.01
+    assert len(out) == 4  # the first waypoint over the fruit (the second) is preceded by the same pose raised
+    assert at(out[0])[:, 2].min() == pytest.approx(clear, abs=1e-6)  # the first still beside it: raised
+    assert at(out[1])[:, 2].min() == pytest.approx(clear, abs=1e-6)
+    assert np.allclose(out[1][:2, 3], out[2][:2, 3]) and out[2][2, 3] == pytest.approx(W[1][2, 3])
+
+
+def test_slide_along_moves_the_hand_the_steps_way_by_the_flows_travel():
+    from bridgeact.skills.constraints import SlideAlong, slide_in_plane
+
+    T0 = frame([0.6, 0.1, 0.03], [0, 0, -1.0], [1.0, 0, 0])
+    W = [T0.copy() for _ in range(3)]
+    for k, V in enumerate(W):
+        V[:3, 3] += [0.03 * (k + 1), 0.0, 0.02 * k]  # the flow pushes away from the robot and lifts
+    out = SlideAlong(lambda: np.array([0.0, -1.0, 0.0]))(W, T0)  # the step asks: right
+    for k, V in enumerate(out):
+        assert np.allclose(V[:3, 3], T0[:3, 3] + [0.0, -0.03 * (k + 1), 0.0])
+        assert np.allclose(V[:3, :3], T0[:3, :3])
+    flat = SlideAlong(lambda: None)(W, T0)  # no direction: the slide in the plane
+    assert all(np.allclose(a, b) for a, b in zip(flat, slide_in_plane(W, T0)))
+
+
 def test_ring_onto_peg_holds_the_hole_on_the_pegs_line_and_leaves_how_far_along_to_the_flow():
     from bridgeact.skills.ops.hang_on import RingOntoPeg
     from bridgeact.geometry.hang import along_peg, mug_handle, peg_geometry, threading_height

@@ -124,8 +124,8 @@ AFFORDANCES: dict[str, tuple[ParamSpec, ...]] = {
                         "the flow decides how far along), or where the flow puts it")),
     "cut": (_P("aim", str, "target", choices=("target", "flow"),
                help="where the blade comes down: through the seen target's centre (the flow's stroke "
-                    "shifted across the blade, and along it into 30-80 % of the blade), or where the flow "
-                    "puts it"),),
+                    "shifted across the blade, and along it into 30-80 % of the blade; beside the target, "
+                    "the blade kept above its top, so it comes onto it from above), or where the flow puts it"),),
 }
 
 # open / close of a drawer (not a hinged door): how far the hand pulls it out or pushes it in, along the

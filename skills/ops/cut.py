@@ -99,9 +99,10 @@ class BladeThroughTarget:
     plane with the hand there, and along the blade only as far as keeps that centre within `span`
     (fractions of the seen blade from its heel: the handle does not come down on the fruit, the tip is not
     cut with); ramped over the prediction's waypoints, at most `max_shift_m`. A waypoint that leaves the
-    blade short of over the centre (more than `over_frac` of the fruit's seen half width of the shift still to go) is raised until the
+    blade beside the fruit (the shift still to go more than `over_frac` of the fruit's seen half width:
+    a fruit farther than the flow carried it, or the ramp's early waypoints) is raised until the
     blade's lowest point clears the fruit's seen top by `clear_m`, and the first waypoint over the centre
-    after one beside it is preceded by the same pose raised so: the edge comes onto the fruit from above
+    after one so raised (or a start beside it and that low) is preceded by the same pose raised so: the edge comes onto the fruit from above
     and strokes down through it, never in from the side below its top (the fruit is not split so). The
     flow decides the stroke (where along the blade within the span, how deep, when it stops), the fruit
     where across it the blade comes down. Both from the camera: `read_knife(T_world_ee)` → the held
@@ -141,22 +142,23 @@ class BladeThroughTarget:
             return across * nk + (a - float(np.clip(a, self.span[0] * length, self.span[1] * length))) * u
 
         out, n = [], len(waypoints)
-        over_before = float(np.linalg.norm(offset(np.eye(4)))) <= band
+        # was the pose before beside the fruit below the clear height (the flow's; this raises it)?
+        lifted_before = float(np.linalg.norm(offset(np.eye(4)))) > band and _lowest(knife, np.eye(4)) < top
         for k, W in enumerate(waypoints):
             M = W @ np.linalg.inv(T0)  # T0 → W, world frame
             full = offset(M)
             d = full * min(1.0, self.max_shift_m / max(float(np.linalg.norm(full)), 1e-9)) * (k + 1) / n
             V = W.copy()
             V[:2, 3] += d
-            over = float(np.linalg.norm(full - d)) <= band
+            over = float(np.linalg.norm(full - d)) <= band  # the blade over the fruit at this waypoint
             low = top - _lowest(knife, V @ np.linalg.inv(T0))  # how far the blade is below the clear height
             if not over and low > 0:
                 V[2, 3] += low
-            elif over and not over_before and low > 0:  # onto the fruit from above, then down
+            elif over and lifted_before and low > 0:  # onto the fruit from above, then down
                 A = V.copy()
                 A[2, 3] += low
                 out.append(A)
-            over_before = over
+            lifted_before = not over and low > 0
             out.append(V)
         return out
 

@@ -14,12 +14,14 @@ import numpy as np
 from py_trees.common import Status
 
 from bridgeact.grounding.base import GroundingError, Region
+from bridgeact.skills.approach import phase_limit_s
 from bridgeact.skills.behaviours import StepBehaviour
 from bridgeact.skills.context import SkillContext
 from bridgeact.skills.poses import flip
 from bridgeact.skills.state import StepState
 
 HOVER_M = 0.06  # the hand comes down onto the pre-contact pose from this far above it
+V_LIN_M_S = 0.35  # the controller's TCP speed at speed 1 (m/s, runtime.control.Limits.v_lin): each move's time limit
 
 
 class PreContact(StepBehaviour):
@@ -27,6 +29,7 @@ class PreContact(StepBehaviour):
 
     hover (6 cm above the pose) → re-observe the target (it may have been moved since it was grounded:
     re-plan the pose and update the step's `target_region`) → descend onto the pose → the step's `T_pre`.
+    A move not finished within its sim-time limit (the arm blocked or unable to track) fails the step.
     """
 
     moves_arm = True
@@ -38,6 +41,7 @@ class PreContact(StepBehaviour):
     def initialise(self) -> None:
         self.error: str | None = None
         self.phase = "hover"
+        self.t_move, self.limit_s = self.ctx.robot.sim_time, float("inf")
         try:
             self.ctx.robot.set_gripper(0.0)
             self._hover(self.state.target_region.points)
@@ -54,12 +58,20 @@ class PreContact(StepBehaviour):
         r = self.ctx.robot
         if not r.reachable_chain([hover, self.T]) and r.reachable_chain([flip(hover), flip(self.T)]):
             self.T, hover = flip(self.T), flip(hover)
-        self.ctx.robot.move_to(hover, speed=0.8)
+        self._move(hover, 0.8)
         self.feedback_message = "to " + ", ".join(f"{v:.3f}" for v in self.T[:3, 3])
 
     def _descend(self) -> None:
         self.phase = "descend"
-        self.ctx.robot.move_to(self.T, speed=0.4)  # straight down onto the pre-contact pose
+        self._move(self.T, 0.4)  # straight down onto the pre-contact pose
+
+    def _move(self, T: np.ndarray, speed: float) -> None:
+        """Command the move to T (T_world_ee) and its sim-time limit (a move the arm cannot finish fails)."""
+        r = self.ctx.robot
+        # twice a straight move's limit: the wrist may turn a long way on the way (a flipped pose)
+        self.limit_s = 2.0 * phase_limit_s(float(np.linalg.norm(T[:3, 3] - r.commanded_tcp()[:3, 3])), speed, V_LIN_M_S)
+        self.t_move, self.goal = r.sim_time, T
+        r.move_to(T, speed=speed)
 
     def _reobserve(self) -> None:
         """Fresh look from the hover pose; a moved target re-plans the pose (one recovery)."""
@@ -88,6 +100,9 @@ class PreContact(StepBehaviour):
                     self._descend()
         except Exception as e:  # noqa: BLE001 - unreachable re-planned pose
             self.error = str(e)
+        if self.error is None and not self.ctx.robot.motion_done() and self.ctx.robot.sim_time - self.t_move > self.limit_s:
+            off = float(np.linalg.norm(self.ctx.robot.tcp()[:3, 3] - self.goal[:3, 3]))
+            self.error = f"{self.phase} not reached in {self.limit_s:.1f} s (TCP {off * 100:.1f} cm off)"
         if self.error is not None:
             self.feedback_message = f"pre-contact pose: {self.error}"
             self.ctx.event(self.step, self.feedback_message, "WARN")

@@ -57,8 +57,10 @@ class HangOn(FlowOp):
         def on_peg() -> str | None:  # the ring's hole at its rest on the peg, or the peg through the ring past
             # the stopper (let go there, it drops onto the peg), from the held model at the TCP; hung: the Check
             mug = held_model_points(ctx.read("/held_model"), step.tool, ctx.robot.tcp())
-            if mug is None or state.target_points is None:
-                return None
+            if mug is None:  # a grasp without the mug's points (no handle or peg seen when it was planned)
+                return f"no held model of the {step.tool}: its handle ring cannot be placed on the peg"
+            if state.target_points is None:
+                return f"{step.target} not seen: no peg to hang on"
             H, P = mug_handle(mug), peg_geometry(state.target_points)
             d = float(np.linalg.norm(H.hole - rest_point(H, P)))
             why = threaded(H, P)

@@ -3,8 +3,8 @@
 Each constraint maps the waypoints `FollowWaypoints` derived from a flow prediction (T_world_ee per
 frame) and the pose the prediction started from (`T0`, T_world_ee) to the waypoints the situation
 allows; the flow still decides where the hand goes along the allowed motion. Here: the rules any op
-may use (reach, a planar slide, a slide along a direction, a hinge's arc, a chain of constraints); the aims of one op live in its
-module (hang_on's ring on the peg, cut's blade through the fruit).
+may use (reach, a planar slide, a slide along a direction, a hinge's arc, a chain of constraints); the
+aims of one op live in its module (hang_on's ring on the peg, cut's blade through the fruit).
 """
 from __future__ import annotations
 

@@ -100,8 +100,9 @@ class PreContact(StepBehaviour):
                     self._descend()
         except Exception as e:  # noqa: BLE001 - unreachable re-planned pose
             self.error = str(e)
-        if self.error is None and not self.ctx.robot.motion_done() and self.ctx.robot.sim_time - self.t_move > self.limit_s:
-            off = float(np.linalg.norm(self.ctx.robot.tcp()[:3, 3] - self.goal[:3, 3]))
+        r = self.ctx.robot
+        if self.error is None and not r.motion_done() and r.sim_time - self.t_move > self.limit_s:
+            off = float(np.linalg.norm(r.tcp()[:3, 3] - self.goal[:3, 3]))
             self.error = f"{self.phase} not reached in {self.limit_s:.1f} s (TCP {off * 100:.1f} cm off)"
         if self.error is not None:
             self.feedback_message = f"pre-contact pose: {self.error}"

@@ -99,15 +99,16 @@ class BladeThroughTarget:
     plane with the hand there, and along the blade only as far as keeps that centre within `span`
     (fractions of the seen blade from its heel: the handle does not come down on the fruit, the tip is not
     cut with); ramped over the prediction's waypoints, at most `max_shift_m`. A waypoint that leaves the
-    blade beside the fruit (the shift still to go more than `over_frac` of the fruit's seen half width:
-    a fruit farther than the flow carried it, or the ramp's early waypoints) is raised until the
-    blade's lowest point clears the fruit's seen top by `clear_m`, and the first waypoint over the centre
-    after one so raised (or a start beside it and that low) is preceded by the same pose raised so: the edge comes onto the fruit from above
-    and strokes down through it, never in from the side below its top (the fruit is not split so). The
-    flow decides the stroke (where along the blade within the span, how deep, when it stops), the fruit
-    where across it the blade comes down. Both from the camera: `read_knife(T_world_ee)` → the held
-    knife's points (N, 3) with the hand at that pose (the grasp-time model), `read_target()` → the fruit's
-    points (M, 3) at the step's start; either None: the waypoints are kept."""
+    blade beside the fruit (the shift still to go more than `over_frac` of the fruit's seen half width: a
+    fruit farther than the flow carried it, or the ramp's early waypoints) is raised until the blade's
+    lowest point clears the fruit's seen top by `clear_m`, and the first waypoint over the centre after one
+    so raised (or after a start beside it and that low) is preceded by the same pose raised so: the edge
+    comes onto the fruit from above and strokes down through it, never in from the side below its top (the
+    fruit is not split so). The flow decides the stroke (where along the blade within the span, how deep,
+    when it stops), the fruit where across it the blade comes down. Both from the camera:
+    `read_knife(T_world_ee)` → the held knife's points (N, 3) with the hand at that pose (the grasp-time
+    model), `read_target()` → the fruit's points (M, 3) at the step's start; either None: the waypoints are
+    kept."""
     relaxable = True  # FollowWaypoints drops it for a prediction the arm cannot follow
 
     read_knife: Callable[[np.ndarray], np.ndarray | None]

@@ -109,7 +109,10 @@ AFFORDANCES: dict[str, tuple[ParamSpec, ...]] = {
     "close": (_P("fraction", float, 0.05, 0.0, 0.95, help="joint fraction to reach"),),
     "push": (_P("distance_m", float, 0.1, 0.01, 0.4, help="how far the target moves"),
              _P("direction", str, "away_from_robot", choices=("away_from_robot", "toward_robot", "left", "right"),
-                help="the way the target is pushed")),
+                help="the way the target is pushed"),
+             _P("aim", str, "direction", choices=("direction", "flow"),
+                help="which way the hand slides: along `direction` as far as the flow moves it, or where "
+                     "the flow moves it on the table")),
     "pull": (_P("distance_m", float, 0.12, 0.01, 0.4, help="how far the target comes toward the robot"),),
     "pour": (_P("angle_deg", float, 110.0, 45.0, 160.0, help="tilt angle"),),
     "press": (),
@@ -121,8 +124,8 @@ AFFORDANCES: dict[str, tuple[ParamSpec, ...]] = {
                         "the flow decides how far along), or where the flow puts it")),
     "cut": (_P("aim", str, "target", choices=("target", "flow"),
                help="where the blade comes down: through the seen target's centre (the flow's stroke "
-                    "shifted across the blade, and along it into 30-80 % of the blade), or where the flow "
-                    "puts it"),),
+                    "shifted across the blade, and along it into 30-80 % of the blade; beside the target, "
+                    "the blade kept above its top, so it comes onto it from above), or where the flow puts it"),),
 }
 
 # open / close of a drawer (not a hinged door): how far the hand pulls it out or pushes it in, along the

@@ -34,6 +34,7 @@ class StepState:
     target_points: np.ndarray | None = None  # (M, 3) as first seen (cut's fruit, hang_on's hook)
     support_z: float | None = None  # the support plane's height under the target (cut)
     start_bottom: float | None = None  # pickup: the target's bottom before the lift
+    tool_height: float = 0.0  # place: the held tool's tallest seen vertical extent in the step
     T_pre: np.ndarray | None = None  # the pre-contact pose reached (push, press)
     # the current prediction
     flow: np.ndarray | None = None  # (Nq, T, 3), tool rows first

@@ -104,7 +104,9 @@ _P = ParamSpec
 # each with the parameters that scale its motion.
 AFFORDANCES: dict[str, tuple[ParamSpec, ...]] = {
     "pickup": (_P("height_m", float, 0.15, 0.03, 0.4, help="lift height"),),
-    "place": (),
+    "place": (_P("aim", str, "target", choices=("target", "flow"),
+                 help="where the carry ends: over the seen target's centre (the flow's waypoints shifted "
+                      "there, held above the target's top until over it), or where the flow puts it"),),
     "open": (_P("fraction", float, 0.8, 0.05, 1.0, help="joint fraction to reach"),),
     "close": (_P("fraction", float, 0.05, 0.0, 0.95, help="joint fraction to reach"),),
     "push": (_P("distance_m", float, 0.1, 0.01, 0.4, help="how far the target moves"),

@@ -1,12 +1,17 @@
 """place: put the held tool object on (or into) the target and let go, judged by where the object's seen
-bottom and centre are against the support as grounded at the step's start."""
+bottom and centre are against the support as grounded at the step's start. Its aim ends the carry over
+the seen support's centre (`aim: target`), the flow deciding the path's height and when it comes down."""
 from __future__ import annotations
 
 import numpy as np
 
+from dataclasses import dataclass
+from typing import Callable
+
 from bridgeact.geometry.shapes import footprint, support_height
 from bridgeact.grounding.base import GroundingError
-from bridgeact.skills.behaviours import observe_region
+from bridgeact.skills.behaviours import observe_region, seen_tool_and_target
+from bridgeact.skills.constraints import Constraint
 from bridgeact.skills.context import SkillContext
 from bridgeact.skills.plugin import Behaviour, FlowOp, PostCondition
 from bridgeact.skills.release import Check, Release
@@ -34,6 +39,24 @@ class Place(FlowOp):
     def start_nodes(self, ctx: SkillContext, state: StepState, step: Step) -> list[Behaviour]:
         return []
 
+    def constraint(self, ctx: SkillContext, state: StepState, step: Step) -> Constraint | None:
+        if self.value(step, "aim") == "flow":
+            return None
+        model_at = seen_tool_and_target(ctx, state, step)[0]
+
+        def target() -> np.ndarray | None:  # the support as first seen (`reground_target` is off)
+            return None if state.target_region is None else state.target_region.points
+
+        def tool_at(T: np.ndarray) -> np.ndarray | None:
+            """The held object's points (N, 3) with the hand at T: the grasp-time model, else its region
+            as last seen (at the prediction's start, `T_flow0`) moved rigidly with the hand."""
+            pts = model_at(T)
+            if pts is not None or state.tool_region is None or state.T_flow0 is None:
+                return pts
+            M = T @ np.linalg.inv(state.T_flow0)  # T_flow0 → T, world frame
+            return state.tool_region.points @ M[:3, :3].T + M[:3, 3]
+        return CarryOverTarget(tool_at, target)
+
     def post_condition(self, ctx: SkillContext, state: StepState, step: Step) -> PostCondition:
         return on_support(ctx, state, step, 0.03, 0.035)
 
@@ -45,7 +68,8 @@ def on_support(ctx: SkillContext, state: StepState, step: Step, xy_tol: float, z
     """The held object (freshly seen) over the support (as grounded at the step's start, before the arm
     and the object occlude it): off-centre by at most what keeps its footprint on the support (inside a
     hollow one's walls) with a margin, never stricter than `xy_tol`; its bottom within `z_tol` of a
-    plate's top or a bowl's floor."""
+    plate's top or a bowl's floor. Its bottom is the lower of its lowest seen points and its top less
+    its tallest seen extent in the step (after the release the arm may hide all but its top)."""
     def check() -> str | None:
         tgt = state.target_region.points
         try:
@@ -53,7 +77,9 @@ def on_support(ctx: SkillContext, state: StepState, step: Step, xy_tol: float, z
         except GroundingError as e:
             return str(e)
         surface, hollow = support_height(tgt)  # a plate's top, or a bowl's floor
-        gap = float(np.percentile(tool[:, 2], 3)) - surface
+        low, high = (float(v) for v in np.percentile(tool[:, 2], [3, 97]))
+        state.tool_height = max(state.tool_height, high - low)  # its tallest view in this step
+        gap = min(low, high - state.tool_height) - surface  # its bottom, where only its top is seen
         dxy = float(np.linalg.norm(tool[:, :2].mean(0) - tgt[:, :2].mean(0)))
         room = footprint(tgt)[1] - footprint(tool)[1] - (PLACE_WALL_M if hollow else 0.0) - PLACE_MARGIN_M
         if dxy > max(xy_tol, room):
@@ -63,6 +89,45 @@ def on_support(ctx: SkillContext, state: StepState, step: Step, xy_tol: float, z
             return f"{step.tool}'s bottom is {gap * 100:.1f} cm from {step.target}'s {where}"
         return None
     return check
+
+
+@dataclass(frozen=True)
+class CarryOverTarget:
+    """place: the carry ends over the seen support. Each waypoint is shifted horizontally by the offset
+    of the held object's centre (with the hand at the prediction's last waypoint) from the support's
+    seen centre, ramped over the prediction's waypoints, at most `max_shift_m`; while the object is not
+    over the support (its footprint not inside the support's), a waypoint that would bring its bottom
+    below `clear_m` above the support's top is raised to it, so the carry does not come down short or
+    into a rim. The flow decides the path's height and when it comes down, the support where it ends.
+    Camera only: `read_tool(T_world_ee)` → the held object's points (N, 3) with the hand there (the
+    grasp-time model), `read_target()` → the support's points (M, 3) at the step's start; either None:
+    the waypoints are kept."""
+    relaxable = True  # FollowWaypoints drops it for a prediction the arm cannot follow
+
+    read_tool: Callable[[np.ndarray], np.ndarray | None]
+    read_target: Callable[[], np.ndarray | None]
+    max_shift_m: float = 0.15  # per prediction
+    clear_m: float = 0.02
+
+    def __call__(self, waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
+        tgt = self.read_target()
+        if tgt is None or len(tgt) < 5 or not waypoints or self.read_tool(waypoints[-1]) is None:
+            return waypoints
+        centre = tgt[:, :2].mean(axis=0)  # (2,) where the post-condition judges the object's centre
+        top = float(np.percentile(tgt[:, 2], 95))
+        obj = self.read_tool(waypoints[-1])
+        room = max(footprint(tgt)[1] - footprint(obj)[1], PLACE_MARGIN_M)
+        d = centre - obj[:, :2].mean(axis=0)
+        d *= min(1.0, self.max_shift_m / max(float(np.linalg.norm(d)), 1e-9))
+        out, n = [], len(waypoints)
+        for k, W in enumerate(waypoints):
+            V = W.copy()
+            V[:2, 3] += d * (k + 1) / n
+            pts = self.read_tool(V)
+            if float(np.linalg.norm(pts[:, :2].mean(axis=0) - centre)) > room:
+                V[2, 3] += max(0.0, top + self.clear_m - float(pts[:, 2].min()))
+            out.append(V)
+        return out
 
 
 PLUGIN = Place()

@@ -1,0 +1,57 @@
+"""place's carry aim and pour's wall pinch on synthetic clouds (pure numpy)."""
+import numpy as np
+
+from bridgeact.skills.ops.place import CarryOverTarget
+from bridgeact.skills.ops.pour import pour_grasps
+from bridgeact.skills.poses import frame
+
+
+def _disc(c, r, z, n=400, seed=0):
+    rng = np.random.default_rng(seed)
+    a, s = rng.uniform(0, 2 * np.pi, n), np.sqrt(rng.uniform(0, 1, n)) * r
+    return np.stack([c[0] + s * np.cos(a), c[1] + s * np.sin(a), np.full(n, z)], axis=1)
+
+
+def _held_block(T):  # a 4 cm cube hanging 2-6 cm under the TCP
+    g = np.stack(np.meshgrid(*[np.linspace(-0.02, 0.02, 5)] * 2, np.linspace(-0.06, -0.02, 5)), -1).reshape(-1, 3)
+    return g + T[:3, 3]
+
+
+def _hand(x, y, z):
+    return frame([x, y, z], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0])
+
+
+def test_carry_ends_over_the_seen_target_and_stays_above_it_until_there():
+    plate = _disc((0.5, 0.3), 0.1, 0.02)
+    aim = CarryOverTarget(_held_block, lambda: plate, max_shift_m=0.5)
+    T0 = _hand(0.4, -0.1, 0.2)
+    short = [_hand(0.4, -0.1 + 0.05 * k, 0.2 - 0.05 * k) for k in (1, 2, 3)]  # a carry down, 25 cm short
+    out = aim(short, T0)
+    end = _held_block(out[-1])
+    assert np.linalg.norm(end[:, :2].mean(0) - plate[:, :2].mean(0)) < 1e-6  # its seen centre
+    assert out[-1][2, 3] == short[-1][2, 3]  # over the plate: down as the flow goes
+    mid = _held_block(out[0])  # not yet over the plate: held above its top by the clearance
+    assert mid[:, 2].min() >= 0.02 + aim.clear_m - 1e-6
+    capped = CarryOverTarget(_held_block, lambda: plate, max_shift_m=0.05)(short, T0)
+    assert np.linalg.norm(capped[-1][:2, 3] - short[-1][:2, 3]) <= 0.05 + 1e-9
+    assert CarryOverTarget(lambda T: None, lambda: plate)(short, T0) is short  # no held model: kept
+
+
+def _bowl(c=(0.45, 0.0), r=0.085, h=0.045, n=900, seed=1):
+    rng = np.random.default_rng(seed)
+    a, z = rng.uniform(0, 2 * np.pi, n), rng.uniform(0, h, n)
+    wall = np.stack([c[0] + r * np.cos(a), c[1] + r * np.sin(a), z], axis=1)
+    return np.concatenate([wall, _disc(c, r - 0.01, 0.006, 200)])
+
+
+def test_a_container_too_wide_to_span_is_pinched_at_its_wall_where_the_tilt_axis_crosses_it():
+    bowl, basket = _bowl(), _disc((0.45, 0.3), 0.1, 0.08)
+    cands = pour_grasps(bowl, basket, lambda chain: True, 110.0)
+    assert cands
+    g = cands[0]
+    assert g.T_world_ee[2, 2] < -0.99  # from above
+    off = g.T_world_ee[:2, 3] - [0.45, 0.0]
+    assert abs(np.linalg.norm(off) - 0.082) < 0.01  # on the wall
+    assert abs(off[1]) < 0.01  # where the tilt axis (along x: the pour goes +y) crosses it
+    assert abs(abs(g.T_world_ee[:3, 1] @ [1.0, 0.0, 0.0]) - 1.0) < 1e-6  # closing radially
+    assert pour_grasps(bowl, basket, lambda chain: len(chain) < 2, 110.0) == []  # the grasp out of reach: none

@@ -103,7 +103,10 @@ _P = ParamSpec
 # The ten affordances the flow model learns (every op but `grasp`), in the order the planner lists them,
 # each with the parameters that scale its motion.
 AFFORDANCES: dict[str, tuple[ParamSpec, ...]] = {
-    "pickup": (_P("height_m", float, 0.15, 0.03, 0.4, help="lift height"),),
+    "pickup": (_P("height_m", float, 0.15, 0.03, 0.4, help="lift height"),
+               _P("lift", str, "height", choices=("height", "flow"),
+                  help="how high the lift ends: the seen bottom up by `height_m` (the flow's waypoints "
+                       "raised where they end short of it), or where the flow puts it")),
     "place": (_P("aim", str, "target", choices=("target", "flow"),
                  help="where the carry ends: over the seen target's centre (the flow's waypoints shifted "
                       "there, held above the target's top until over it), or where the flow puts it"),),

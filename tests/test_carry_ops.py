@@ -55,3 +55,14 @@ def test_a_container_too_wide_to_span_is_pinched_at_its_wall_where_the_tilt_axis
     assert abs(off[1]) < 0.01  # where the tilt axis (along x: the pour goes +y) crosses it
     assert abs(abs(g.T_world_ee[:3, 1] @ [1.0, 0.0, 0.0]) - 1.0) < 1e-6  # closing radially
     assert pour_grasps(bowl, basket, lambda chain: len(chain) < 2, 110.0) == []  # the grasp out of reach: none
+
+
+def test_lift_ends_at_the_goal_height_and_is_never_lowered():
+    from bridgeact.skills.ops.pickup import LiftToHeight
+
+    T0 = _hand(0.5, 0.0, 0.05)
+    short = [_hand(0.5, 0.0, 0.05 + 0.04 * k) for k in (1, 2, 3)]  # the flow lifts 12 cm
+    out = LiftToHeight(lambda: 0.15)(short, T0)
+    assert abs(out[-1][2, 3] - 0.20) < 1e-9 and all(V[2, 3] >= W[2, 3] for V, W in zip(out, short))
+    assert [V[2, 3] for V in LiftToHeight(lambda: 0.05)(short, T0)] == [W[2, 3] for W in short]  # high enough
+    assert LiftToHeight(lambda: None)(short, T0) is short

@@ -105,17 +105,41 @@ def sample_grasps(region_pts: np.ndarray, obstacles: np.ndarray, reachable: Call
                   (np.abs(o_ac) < 0.012 + cfg.collision_margin_m) & (o[:, 2] > -0.01) & (o[:, 2] < 0.15)
             if hit.any():
                 continue
-        if not reachable(T) or not reachable(_lifted(T, 0.12)):
+        g = _reachable_top_down(T, width, float(yaw), reachable)
+        if g is None:
             continue
         # antipodal support: observed points near both contacts score higher
         near_pos = np.sum(on_line & (along > half - 0.01))
         near_neg = np.sum(on_line & (along < -half + 0.01))
         antipodal = min(near_pos, near_neg) / max(near_pos, near_neg, 1)
         comfort = 1.0 - abs(yaw) / np.pi
-        score = 0.5 * antipodal + 0.3 * comfort + 0.2 * (1.0 - width / MAX_OPEN_M)
-        out.append(GraspCandidate(T, width, float(score), float(yaw)))
+        g.score += 0.5 * antipodal + 0.3 * comfort + 0.2 * (1.0 - width / MAX_OPEN_M)
+        out.append(g)
     out.sort(key=lambda g: -g.score)
     return out
+
+
+TILTS_DEG = (20.0, 35.0)  # approach tilts tried where straight down is out of reach (near the base)
+
+
+def _reachable_top_down(T: np.ndarray, width: float, yaw: float,
+                        reachable: Callable[[np.ndarray], bool]) -> GraspCandidate | None:
+    """The top-down grasp T (T_world_ee) if the arm reaches it and its pregrasp; else the same grasp
+    with its approach tilted toward the robot's base by `TILTS_DEG` (the hand coming from farther out,
+    its wrist less folded: an object close to the base, out of a straight-down reach), scored 1 lower
+    per tilt so a straight-down grasp always ranks first; None where none is reached."""
+    g = GraspCandidate(T, width, 0.0, yaw)
+    if reachable(T) and reachable(g.pregrasp()):
+        return g
+    in_xy = -T[:2, 3] / max(float(np.linalg.norm(T[:2, 3])), 1e-6)  # toward the base, horizontal
+    axis = np.cross([0.0, 0.0, -1.0], [in_xy[0], in_xy[1], 0.0])  # turns the approach toward in_xy
+    for k, deg in enumerate(TILTS_DEG):
+        Tt = T.copy()
+        Tt[:3, :3] = Rotation.from_rotvec(axis * np.radians(deg)).as_matrix() @ T[:3, :3]
+        g = GraspCandidate(Tt, width, -1.0 - k, yaw, approach=Tt[:3, 2].copy())
+        if reachable(Tt) and reachable(g.pregrasp()):
+            return g
+    return None
 
 
 def sample_rim_grasps(region_pts: np.ndarray, obstacles: np.ndarray, reachable: Callable[[np.ndarray], bool],

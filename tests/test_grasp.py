@@ -202,3 +202,16 @@ def test_ring_along_peg_turns_the_held_mug_about_its_hole_to_lay_the_ring_along_
     capped = RingAlongPeg(at, lambda: hook, max_turn_rad=np.radians(10))(W, T0)[-1]
     assert abs(np.degrees(turn_to_peg(mug_handle(at(capped)).direction, P.direction)) + 15.0) < 3.0
     assert RingAlongPeg(at, lambda: None)(W, T0) == W  # no hook seen: the flow's waypoints
+
+
+def test_out_of_a_straight_down_reach_the_approach_tilts_toward_the_base():
+    pts = _cylinder(c=(0.22, 0.22))
+    down = lambda T: T[2, 2] < -0.99  # noqa: E731
+    tilted = lambda T: -0.99 <= T[2, 2] < -0.9  # noqa: E731
+    assert all(g.approach is None for g in sample_grasps(pts, np.zeros((0, 3)), down))
+    cands = sample_grasps(pts, np.zeros((0, 3)), tilted)
+    assert cands and all(g.approach is not None for g in cands)
+    a = cands[0].approach
+    assert a[:2] @ np.array([-0.22, -0.22]) > 0  # the approach's horizontal part points toward the base
+    assert abs(np.degrees(np.arccos(-a[2])) - 20.0) < 1e-6
+    assert sample_grasps(pts, np.zeros((0, 3)), lambda T: False) == []

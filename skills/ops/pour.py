@@ -55,12 +55,14 @@ def pour_grasps(cup: np.ndarray, target: np.ndarray, reachable_chain: Callable[[
     must reach its pregrasp, the grasp, the lift, the pose over the target and the tilted
     poses (0.3 and 1.0 of the angle, as the keypoint flow tilts) in turn, IK seeded along
     (from the current T_world_ee `T_now` through interpolated poses, as the controller tracks).
+    A container too wide for the hand to span is pinched at its wall from above instead
+    (`pour_rim_grasps`).
     """
     c, r, top, bottom = rim_geometry(cup)
-    if 2 * r + 0.01 > MAX_OPEN_M:
-        return []
     lip, goal, d = pour_lip(cup, target)
     axis = np.cross([0.0, 0.0, 1.0], d)  # the tilt axis
+    if 2 * r + 0.01 > MAX_OPEN_M:
+        return pour_rim_grasps(cup, target, reachable_chain, angle_deg, T_now)
     a0 = axis if axis @ np.array([c[0], c[1], 0.0]) > 0 else -axis  # approach away from the robot base
     pos = np.array([c[0], c[1], bottom + 0.6 * (top - bottom)])
     out = []
@@ -70,17 +72,60 @@ def pour_grasps(cup: np.ndarray, target: np.ndarray, reachable_chain: Callable[[
             a = Rotation.from_euler("z", yaw_deg, degrees=True).apply(a0) * np.cos(pr) + [0.0, 0.0, -np.sin(pr)]
             for k, T in enumerate((frame(pos, a, d), flip(frame(pos, a, d)))):
                 g = GraspCandidate(T, 2 * r, 0.0, np.radians(yaw_deg), approach=a)
-                lift, over = T.copy(), T.copy()
-                lift[2, 3] += goal[2] - lip[2]
-                over[:3, 3] += goal - lip
-                tilted = [rotated_about(over, axis, np.radians(angle_deg) * f, goal) for f in (0.3, 1.0)]
-                n = chain_reach(g, [lift, over, *tilted], reachable_chain, T_now)
+                n = pour_chain(g, lip, goal, axis, angle_deg, reachable_chain, T_now)
                 if n < 3:  # the grasp itself is out of reach
                     continue
                 g.score = n - 0.01 * abs(yaw_deg) - 0.02 * pitch_deg - 0.05 * k
                 out.append(g)
         if out and max(g.score for g in out) > 6.0:  # a full chain: stop turning further
             break
+    out.sort(key=lambda g: -g.score)
+    return out
+
+
+def pour_chain(g: GraspCandidate, lip: np.ndarray, goal: np.ndarray, axis: np.ndarray, angle_deg: float,
+               reachable_chain: Callable[[list[np.ndarray]], bool], T_now: np.ndarray | None) -> int:
+    """How much of a pour from grasp `g` the arm reaches in turn (`chain_reach`): pregrasp, grasp, the
+    lift (the lip to its goal's height), over the target (the lip at its goal), tilted 0.3 and 1.0 of
+    `angle_deg` about `axis` (3,) through the goal."""
+    T = g.T_world_ee
+    lift, over = T.copy(), T.copy()
+    lift[2, 3] += goal[2] - lip[2]
+    over[:3, 3] += goal - lip
+    tilted = [rotated_about(over, axis, np.radians(angle_deg) * f, goal) for f in (0.3, 1.0)]
+    return chain_reach(g, [lift, over, *tilted], reachable_chain, T_now)
+
+
+def pour_rim_grasps(cup: np.ndarray, target: np.ndarray, reachable_chain: Callable[[list[np.ndarray]], bool],
+                    angle_deg: float, T_now: np.ndarray | None = None, wall_m: float = 0.006) -> list[GraspCandidate]:
+    """Top-down pinches of a wide container's wall (N, 3) for pouring into `target` (M, 3), best first:
+    one finger inside and one outside the wall where the tilt axis z × d crosses it (either side, the
+    wall turned up to 30° round the rim; not where something sticks out past it: a mug's handle), closing radially, so the pour tilts
+    the hand about its closing axis; scored by how much of the pour the arm reaches (`pour_chain`). Each
+    carries the container's points (the held model the pour's queries and re-grounding use)."""
+    c, r, top, _ = rim_geometry(cup)
+    if not 0.02 < r < 0.12:
+        return []
+    lip, goal, d = pour_lip(cup, target)
+    axis = np.cross([0.0, 0.0, 1.0], d)  # the tilt axis
+    rad = np.linalg.norm(cup[:, :2] - c, axis=1)
+    sticking = np.arctan2(cup[rad > r + 0.012, 1] - c[1], cup[rad > r + 0.012, 0] - c[0])  # a mug's handle
+    out = []
+    for side in (1.0, -1.0):
+        for turn_deg in (0.0, 15.0, -15.0, 30.0, -30.0):
+            u = Rotation.from_euler("z", turn_deg, degrees=True).apply(side * axis)  # radial, outward
+            th = np.arctan2(u[1], u[0])
+            if len(sticking) and np.min(np.abs(np.angle(np.exp(1j * (sticking - th))))) < np.radians(40):
+                continue
+            pos = np.array([c[0] + u[0] * (r - wall_m / 2), c[1] + u[1] * (r - wall_m / 2), max(top - 0.02, 0.015)])
+            for k, T in enumerate((frame(pos, [0.0, 0.0, -1.0], u), flip(frame(pos, [0.0, 0.0, -1.0], u)))):
+                g = GraspCandidate(T, wall_m, 0.0, float(np.arctan2(T[1, 0], T[0, 0])), open_m=0.04,
+                                   object_points=cup)  # the held model: the wall pinch hides its far side
+                n = pour_chain(g, lip, goal, axis, angle_deg, reachable_chain, T_now)
+                if n < 3:  # the grasp itself is out of reach
+                    continue
+                g.score = n - 0.01 * abs(turn_deg) - 0.05 * k
+                out.append(g)
     out.sort(key=lambda g: -g.score)
     return out
 

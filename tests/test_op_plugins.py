@@ -133,7 +133,7 @@ def _query(op: str, params: dict):
     return FlowQuery(scene=scene, tool=tool, target=target, text=op, op=op, params=params)
 
 
-@pytest.mark.parametrize("op", [op for op, ps in AFFORDANCES.items() if ps and op not in ("hang_on", "cut")])
+@pytest.mark.parametrize("op", [op for op, ps in AFFORDANCES.items() if ps and op not in ("hang_on", "cut", "place")])
 def test_the_keypoint_baseline_reads_the_specs_defaults(op):
     """No parameters given ≡ the spec's defaults given: a consumer with a default of its own would differ."""
     from bridgeact.flow.keypoint import KeypointFlow

@@ -9,7 +9,7 @@ the flow and the closed loop around it are in skills/closed_loop.py.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 import py_trees
@@ -187,6 +187,21 @@ def seen_tool_and_target(ctx: SkillContext, state: StepState, step: Step):
         return state.target_points
 
     return tool, target
+
+
+def held_or_seen_tool(ctx: SkillContext, state: StepState, step: Step) -> Callable[[np.ndarray], np.ndarray | None]:
+    """T_world_ee → the held tool's points (N, 3) with the hand there: the grasp-time model, else its
+    region as last seen (at the prediction's start, `T_flow0`) moved rigidly with the hand; None when
+    neither is known."""
+    model_at = seen_tool_and_target(ctx, state, step)[0]
+
+    def tool_at(T: np.ndarray) -> np.ndarray | None:
+        pts = model_at(T)
+        if pts is not None or state.tool_region is None or state.T_flow0 is None:
+            return pts
+        M = T @ np.linalg.inv(state.T_flow0)  # T_flow0 → T, world frame
+        return state.tool_region.points @ M[:3, :3].T + M[:3, 3]
+    return tool_at
 
 
 def observe_region(ctx: SkillContext, oid: str) -> Region:

@@ -66,3 +66,25 @@ def test_lift_ends_at_the_goal_height_and_is_never_lowered():
     assert abs(out[-1][2, 3] - 0.20) < 1e-9 and all(V[2, 3] >= W[2, 3] for V, W in zip(out, short))
     assert [V[2, 3] for V in LiftToHeight(lambda: 0.05)(short, T0)] == [W[2, 3] for W in short]  # high enough
     assert LiftToHeight(lambda: None)(short, T0) is short
+
+
+def test_pour_lip_ends_over_the_targets_near_side():
+    from bridgeact.geometry.shapes import pour_lip
+    from bridgeact.skills.ops.pour import LipOverTarget
+
+    cup, basket = _bowl(c=(0.5, 0.0), r=0.035, h=0.09), _disc((0.5, 0.35), 0.1, 0.08)
+    T0 = _hand(0.5, 0.0, 0.1)
+
+    def cup_at(T):
+        M = T @ np.linalg.inv(T0)
+        return cup @ M[:3, :3].T + M[:3, 3]
+
+    wrong_way = [_hand(0.5 + 0.02 * k, 0.0, 0.1 + 0.03 * k) for k in (1, 2, 3)]
+    out = LipOverTarget(cup_at, lambda: basket, max_shift_m=1.0)(wrong_way, T0)
+    lip, goal, _ = pour_lip(cup, basket)
+    M = out[-1] @ np.linalg.inv(T0)
+    assert np.linalg.norm((M[:3, :3] @ lip + M[:3, 3])[:2] - goal[:2]) < 1e-6
+    assert [V[2, 3] for V in out] == [W[2, 3] for W in wrong_way]  # the flow's lift kept
+    capped = LipOverTarget(cup_at, lambda: basket, max_shift_m=0.05)(wrong_way, T0)
+    assert np.linalg.norm(capped[-1][:2, 3] - wrong_way[-1][:2, 3]) <= 0.05 + 1e-9
+    assert LipOverTarget(lambda T: None, lambda: basket)(wrong_way, T0) is wrong_way

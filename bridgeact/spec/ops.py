@@ -116,7 +116,10 @@ AFFORDANCES: dict[str, tuple[ParamSpec, ...]] = {
              _P("direction", str, "away_from_robot", choices=("away_from_robot", "toward_robot", "left", "right"),
                 help="the way the target is pushed")),
     "pull": (_P("distance_m", float, 0.12, 0.01, 0.4, help="how far the target comes toward the robot"),),
-    "pour": (_P("angle_deg", float, 110.0, 45.0, 160.0, help="tilt angle"),),
+    "pour": (_P("angle_deg", float, 110.0, 45.0, 160.0, help="tilt angle"),
+             _P("aim", str, "target", choices=("target", "flow"),
+                help="where the lip ends: over the seen target's near side (the flow's waypoints shifted "
+                     "there), or where the flow puts it")),
     "press": (),
     "hang_on": (_P("heading", str, "peg", choices=("peg", "flow"),
                    help="the held mug's heading: turned so its handle ring's hole lies along the peg "

@@ -10,7 +10,7 @@ from typing import Callable
 
 from bridgeact.geometry.shapes import footprint, support_height
 from bridgeact.grounding.base import GroundingError
-from bridgeact.skills.behaviours import observe_region, seen_tool_and_target
+from bridgeact.skills.behaviours import held_or_seen_tool, observe_region
 from bridgeact.skills.constraints import Constraint
 from bridgeact.skills.context import SkillContext
 from bridgeact.skills.plugin import Behaviour, FlowOp, PostCondition
@@ -42,20 +42,10 @@ class Place(FlowOp):
     def constraint(self, ctx: SkillContext, state: StepState, step: Step) -> Constraint | None:
         if self.value(step, "aim") == "flow":
             return None
-        model_at = seen_tool_and_target(ctx, state, step)[0]
 
         def target() -> np.ndarray | None:  # the support as first seen (`reground_target` is off)
             return None if state.target_region is None else state.target_region.points
-
-        def tool_at(T: np.ndarray) -> np.ndarray | None:
-            """The held object's points (N, 3) with the hand at T: the grasp-time model, else its region
-            as last seen (at the prediction's start, `T_flow0`) moved rigidly with the hand."""
-            pts = model_at(T)
-            if pts is not None or state.tool_region is None or state.T_flow0 is None:
-                return pts
-            M = T @ np.linalg.inv(state.T_flow0)  # T_flow0 → T, world frame
-            return state.tool_region.points @ M[:3, :3].T + M[:3, 3]
-        return CarryOverTarget(tool_at, target)
+        return CarryOverTarget(held_or_seen_tool(ctx, state, step), target)
 
     def post_condition(self, ctx: SkillContext, state: StepState, step: Step) -> PostCondition:
         return on_support(ctx, state, step, 0.03, 0.035)

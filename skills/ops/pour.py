@@ -3,6 +3,7 @@ upright and lift; judged by the hand's turn since the step's start. Its grasp is
 approach is the tilt axis, so the tilt is a roll of the wrist (joint 7)."""
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -10,6 +11,8 @@ from scipy.spatial.transform import Rotation
 
 from bridgeact.geometry.shapes import pour_lip, rim_geometry
 from bridgeact.grounding.base import Region
+from bridgeact.skills.behaviours import held_or_seen_tool
+from bridgeact.skills.constraints import Constraint
 from bridgeact.skills.context import SkillContext
 from bridgeact.skills.grasp import MAX_OPEN_M, GraspCandidate, chain_reach
 from bridgeact.skills.plugin import Behaviour, FlowOp, PostCondition
@@ -28,6 +31,14 @@ TILT_SLACK_DEG = 20.0  # poured: the hand turned to within this of `angle_deg`
 class Pour(FlowOp):
     spec = SPEC
     reground_target = False  # the target container does not move: aimed at as first seen
+
+    def constraint(self, ctx: SkillContext, state: StepState, step: Step) -> Constraint | None:
+        if self.value(step, "aim") == "flow":
+            return None
+
+        def target() -> np.ndarray | None:  # the target container as first seen (`reground_target` is off)
+            return None if state.target_region is None else state.target_region.points
+        return LipOverTarget(held_or_seen_tool(ctx, state, step), target)
 
     def post_condition(self, ctx: SkillContext, state: StepState, step: Step) -> PostCondition:
         need = float(self.value(step, "angle_deg")) - TILT_SLACK_DEG
@@ -128,6 +139,37 @@ def pour_rim_grasps(cup: np.ndarray, target: np.ndarray, reachable_chain: Callab
                 out.append(g)
     out.sort(key=lambda g: -g.score)
     return out
+
+
+@dataclass(frozen=True)
+class LipOverTarget:
+    """pour: the lip ends over the target. The held container's lip (the rim point facing the target,
+    `pour_lip`, with the hand at the prediction's start) is carried with each waypoint; every waypoint
+    is shifted horizontally by the offset of the lip at the last waypoint from its goal over the
+    target's near side, ramped over the waypoints, at most `max_shift_m` per prediction. The flow
+    decides the lift and the tilt, the target where the lip goes. Camera only: `read_tool(T_world_ee)`
+    → the held container's points (N, 3) with the hand there, `read_target()` → the target's points
+    (M, 3) as first seen; either None: the waypoints are kept."""
+    relaxable = True  # FollowWaypoints drops it for a prediction the arm cannot follow
+
+    read_tool: Callable[[np.ndarray], np.ndarray | None]
+    read_target: Callable[[], np.ndarray | None]
+    max_shift_m: float = 0.1
+
+    def __call__(self, waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
+        cup, tgt = self.read_tool(T0), self.read_target()
+        if cup is None or tgt is None or len(cup) < 10 or len(tgt) < 5 or not waypoints:
+            return waypoints
+        lip, goal, _ = pour_lip(cup, tgt)
+        M = waypoints[-1] @ np.linalg.inv(T0)  # T0 → the last waypoint, world frame
+        d = goal[:2] - (M[:3, :3] @ lip + M[:3, 3])[:2]
+        d *= min(1.0, self.max_shift_m / max(float(np.linalg.norm(d)), 1e-9))
+        out, n = [], len(waypoints)
+        for k, W in enumerate(waypoints):
+            V = W.copy()
+            V[:2, 3] += d * (k + 1) / n
+            out.append(V)
+        return out
 
 
 PLUGIN = Pour()

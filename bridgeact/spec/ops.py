@@ -103,8 +103,13 @@ _P = ParamSpec
 # The ten affordances the flow model learns (every op but `grasp`), in the order the planner lists them,
 # each with the parameters that scale its motion.
 AFFORDANCES: dict[str, tuple[ParamSpec, ...]] = {
-    "pickup": (_P("height_m", float, 0.15, 0.03, 0.4, help="lift height"),),
-    "place": (),
+    "pickup": (_P("height_m", float, 0.15, 0.03, 0.4, help="lift height"),
+               _P("lift", str, "height", choices=("height", "flow"),
+                  help="how high the lift ends: the seen bottom up by `height_m` (the flow's waypoints "
+                       "raised where they end short of it), or where the flow puts it")),
+    "place": (_P("aim", str, "target", choices=("target", "flow"),
+                 help="where the carry ends: over the seen target's centre (the flow's waypoints shifted "
+                      "there, held above the target's top until over it), or where the flow puts it"),),
     "open": (_P("fraction", float, 0.8, 0.05, 1.0, help="joint fraction to reach"),),
     "close": (_P("fraction", float, 0.05, 0.0, 0.95, help="joint fraction to reach"),),
     "push": (_P("distance_m", float, 0.1, 0.01, 0.4, help="how far the target moves"),
@@ -114,7 +119,10 @@ AFFORDANCES: dict[str, tuple[ParamSpec, ...]] = {
                 help="which way the hand slides: along `direction` as far as the flow moves it, or where "
                      "the flow moves it on the table")),
     "pull": (_P("distance_m", float, 0.12, 0.01, 0.4, help="how far the target comes toward the robot"),),
-    "pour": (_P("angle_deg", float, 110.0, 45.0, 160.0, help="tilt angle"),),
+    "pour": (_P("angle_deg", float, 110.0, 45.0, 160.0, help="tilt angle"),
+             _P("aim", str, "target", choices=("target", "flow"),
+                help="where the lip ends: over the seen target's near side (the flow's waypoints shifted "
+                     "there), or where the flow puts it")),
     "press": (),
     "hang_on": (_P("heading", str, "peg", choices=("peg", "flow"),
                    help="the held mug's heading: turned so its handle ring's hole lies along the peg "

@@ -28,6 +28,7 @@ from bridgeact.skills.context import SkillContext
 from bridgeact.skills.grasp import HANDLE_OPEN_M
 from bridgeact.skills.plugin import Behaviour, FlowOp, PostCondition
 from bridgeact.skills.release import Release
+from bridgeact.skills.slide import SlideAlong, seen_slide
 from bridgeact.skills.state import StepState
 from bridgeact.skills.travel import moved_hand
 from bridgeact.spec import Step
@@ -60,7 +61,9 @@ class ArticulatedOp(FlowOp):
         return {"hinge": door.hinge, "door_angle": door_angle_now(door, ctx.robot.tcp()[:3, :3])}
 
     def constraint(self, ctx: SkillContext, state: StepState, step: Step) -> Constraint | None:
-        if ctx.objects[step.target].type == "drawer":  # a held drawer slides in the horizontal plane
+        if ctx.objects[step.target].type == "drawer":  # a held drawer slides (on its seen line: `aim`)
+            if self.value(step, "aim") == "slide":
+                return SlideAlong(seen_slide(ctx, state, step), self.sign, DRAWER_TRAVEL_M)
             return slide_in_plane
         if self.hinged(ctx, step):
             return DoorArc(lambda: state.door, MAX_TURN_RAD)
@@ -69,7 +72,12 @@ class ArticulatedOp(FlowOp):
     def post_condition(self, ctx: SkillContext, state: StepState, step: Step) -> PostCondition:
         if self.hinged(ctx, step):
             return lambda: door_check(ctx, state, step, self.sign, self.value(step, "fraction"))
-        return lambda: moved_hand(ctx, state, step, self.sign, DRAWER_TRAVEL_M)
+        read = seen_slide(ctx, state, step)
+
+        def drawer_check() -> str | None:
+            seen = read() if self.value(step, "aim") == "slide" else None
+            return moved_hand(ctx, state, step, self.sign, DRAWER_TRAVEL_M, None if seen is None else seen[0])
+        return drawer_check
 
     def ending(self, ctx: SkillContext, state: StepState, step: Step) -> list[Behaviour]:
         door = self.hinged(ctx, step)  # off a door's handle bar along the hand's axis, no wider than it came in

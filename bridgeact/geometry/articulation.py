@@ -36,7 +36,8 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 def door_plane(pts: np.ndarray, handle: np.ndarray, rng: np.random.Generator | None = None,
                iters: int = 300, tol_m: float = 0.006) -> tuple[np.ndarray, float, np.ndarray] | None:
-    """RANSAC plane n·x = d among `pts` (N, 3) near `handle` (3,) with the handle 3.5–9 cm in front.
+    """RANSAC plane n·x = d among `pts` (N, 3) near `handle` (3,) with the handle 3.5–9 cm in front and
+    the plane's points around the handle's foot on it.
 
     → (n (3,) pointing toward the handle, d, inlier mask (N,)), or None.
     """
@@ -59,11 +60,14 @@ def door_plane(pts: np.ndarray, handle: np.ndarray, rng: np.random.Generator | N
         if not 0.035 < off < 0.09:
             continue
         inl = np.abs(cand @ n - d) < tol_m
-        # the door is under the handle: its inliers must reach the handle's foot point
+        # the door is behind the handle: its inliers surround the handle's foot point (a carcass top the
+        # handle sits below ends at the door's front edge, short of the foot by the handle's standoff);
+        # of such planes, the one with the most inliers near the foot (not a large face farther off)
         foot = handle - off * n
-        if not np.any(np.linalg.norm(cand[inl] - foot, axis=1) < 0.12):
+        r_foot = np.linalg.norm(cand[inl] - foot, axis=1)
+        if not np.any(r_foot < 0.03):
             continue
-        k = int(inl.sum())
+        k = int(np.sum(r_foot < 0.15))
         if k > best_n:
             best, best_n = (n, d), k
     if best is None:
@@ -192,7 +196,10 @@ def door_state(pts: np.ndarray, handle: np.ndarray) -> tuple[Hinge, float] | Non
         return None
     fit = door_plane(pts, handle)
     front = carcass_front(pts, fit[2]) if fit is not None else None
-    return hinge, (opening_angle(hinge, front) if front is not None else 0.0)
+    if front is None:  # no carcass face seen: the prior that furniture faces the robot base
+        front = np.array([-hinge.point[0], -hinge.point[1], 0.0])
+        front = _unit(front) if np.linalg.norm(front) > 1e-6 else np.array([-1.0, 0.0, 0.0])
+    return hinge, opening_angle(hinge, front)
 
 
 def door_turn(op: str, fraction: float, angle: float) -> float:

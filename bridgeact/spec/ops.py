@@ -100,17 +100,24 @@ class OpSpec:
 
 _P = ParamSpec
 
+_SLIDE_AIM = _P("aim", str, "slide", choices=("slide", "flow"),
+                help="a drawer: the hand on its slide seen across the handle bar, at least 5 cm per prediction, "
+                     "or in the horizontal plane where the flow puts it (a hinged door follows its arc either way)")
+
 # The ten affordances the flow model learns (every op but `grasp`), in the order the planner lists them,
 # each with the parameters that scale its motion.
 AFFORDANCES: dict[str, tuple[ParamSpec, ...]] = {
     "pickup": (_P("height_m", float, 0.15, 0.03, 0.4, help="lift height"),),
     "place": (),
-    "open": (_P("fraction", float, 0.8, 0.05, 1.0, help="joint fraction to reach"),),
-    "close": (_P("fraction", float, 0.05, 0.0, 0.95, help="joint fraction to reach"),),
+    "open": (_P("fraction", float, 0.8, 0.05, 1.0, help="joint fraction to reach"), _SLIDE_AIM),
+    "close": (_P("fraction", float, 0.05, 0.0, 0.95, help="joint fraction to reach"), _SLIDE_AIM),
     "push": (_P("distance_m", float, 0.1, 0.01, 0.4, help="how far the target moves"),
              _P("direction", str, "away_from_robot", choices=("away_from_robot", "toward_robot", "left", "right"),
                 help="the way the target is pushed")),
-    "pull": (_P("distance_m", float, 0.12, 0.01, 0.4, help="how far the target comes toward the robot"),),
+    "pull": (_P("distance_m", float, 0.12, 0.01, 0.4, help="how far the target comes toward the robot"),
+             _P("aim", str, "slide", choices=("slide", "flow"),
+                help="the hand on the pull's seen line (a drawer's slide across its handle bar, else toward "
+                     "the robot) at least 5 cm per prediction, or in the horizontal plane where the flow puts it")),
     "pour": (_P("angle_deg", float, 110.0, 45.0, 160.0, help="tilt angle"),),
     "press": (),
     "hang_on": (_P("heading", str, "peg", choices=("peg", "flow"),

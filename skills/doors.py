@@ -11,6 +11,7 @@ from grounded points, the hand's own TCP and the step's params. Frames: world, m
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
@@ -18,15 +19,16 @@ from py_trees.common import Status
 from scipy.spatial.transform import Rotation
 
 from bridgeact.geometry.articulation import (ARC_STEP_RAD, BOTTOM_PULL_FRACTION, DOOR_RANGE_RAD, MAX_TURN_RAD, Door,
-                                             door_angle_now, door_state, door_top_edge, is_hinged, opening_sign,
+                                             door_angle_now, door_state, door_top_edge, door_turn, is_hinged, opening_sign,
                                              push_contact, push_keypoints, turned_pose)
 from bridgeact.grounding.base import GroundingError, Region
 from bridgeact.skills.approach import phase_limit_s
 from bridgeact.skills.behaviours import StepBehaviour, observe_region
-from bridgeact.skills.constraints import Constraint, DoorArc, slide_in_plane
+from bridgeact.skills.constraints import Constraint, DoorArc, about_hinge, slide_in_plane
 from bridgeact.skills.context import SkillContext
-from bridgeact.skills.grasp import HANDLE_OPEN_M
+from bridgeact.skills.grasp import HANDLE_OPEN_M, handle_bar
 from bridgeact.skills.plugin import Behaviour, FlowOp, PostCondition
+from bridgeact.skills.poses import rotated_about
 from bridgeact.skills.release import Release
 from bridgeact.skills.slide import SlideAlong, seen_slide
 from bridgeact.skills.state import StepState
@@ -62,10 +64,13 @@ class ArticulatedOp(FlowOp):
 
     def constraint(self, ctx: SkillContext, state: StepState, step: Step) -> Constraint | None:
         if ctx.objects[step.target].type == "drawer":  # a held drawer slides (on its seen line: `aim`)
-            if self.value(step, "aim") == "slide":
+            if self.value(step, "aim") == "joint":
                 return SlideAlong(seen_slide(ctx, state, step), self.sign, DRAWER_TRAVEL_M)
             return slide_in_plane
         if self.hinged(ctx, step):
+            if self.value(step, "aim") == "joint":
+                frac = float(self.value(step, "fraction"))
+                return DoorArcStride(lambda: state.door, MAX_TURN_RAD, "open" if self.sign > 0 else "close", frac)
             return DoorArc(lambda: state.door, MAX_TURN_RAD)
         return None
 
@@ -75,7 +80,7 @@ class ArticulatedOp(FlowOp):
         read = seen_slide(ctx, state, step)
 
         def drawer_check() -> str | None:
-            seen = read() if self.value(step, "aim") == "slide" else None
+            seen = read() if self.value(step, "aim") == "joint" else None
             return moved_hand(ctx, state, step, self.sign, DRAWER_TRAVEL_M, None if seen is None else seen[0])
         return drawer_check
 
@@ -92,7 +97,7 @@ class ArticulatedOp(FlowOp):
             pts = ctx.grounder.ground(obs, handle.object_id, ctx.text(handle.object_id)).points
         except GroundingError:
             return None
-        seen = door_state(pts, handle.points.mean(axis=0))
+        seen = door_state(pts, bar_centre(handle))
         if seen is None:
             return None
         hinge, angle = seen
@@ -106,6 +111,47 @@ class ArticulatedOp(FlowOp):
             ok = next((k for k in reversed(ks) if k and ctx.robot.reachable_chain([T] + poses[:k])), 0)
             return 2.0 * ok / n
         return score
+
+
+DOOR_STRIDE_RAD = np.radians(8.0)  # the least turn one prediction asks with `aim: joint` (the flow may ask more)
+
+
+@dataclass(frozen=True)
+class DoorArcStride:
+    """`aim: joint` on a hinged door: each prediction's waypoints on the door's arc about the hinge the
+    step estimated (`read_door()` → its `Door`, None: the waypoints kept), turned the flow's way as far as
+    the flow turns it, at least `DOOR_STRIDE_RAD` toward the op's goal (less when less is left: the
+    angle seen at the step's start followed by the hand's turn, against `door_turn`'s goal) and at most
+    `max_turn_rad`, ramped over the waypoints."""
+
+    read_door: Callable[[], "Door | None"]
+    max_turn_rad: float
+    op: str  # "open" | "close"
+    fraction: float
+    is_arc = True  # FollowWaypoints IK-checks only an arc's first via point
+
+    def __call__(self, waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
+        door = self.read_door()
+        if door is None or not waypoints:
+            return waypoints
+        h = door.hinge
+        point, axis = np.asarray(h.point, float), np.asarray(h.axis, float)
+        flow = about_hinge(waypoints[-1:], T0, point, axis, self.max_turn_rad)[0]
+        way = door.sign if self.op == "open" else -door.sign  # the turn's sense about the axis toward the goal
+        phi = float(Rotation.from_matrix(flow[:3, :3] @ T0[:3, :3].T).as_rotvec() @ axis) * way
+        frac = min(self.fraction, BOTTOM_PULL_FRACTION) if self.op == "open" and h.kind == "bottom" else self.fraction
+        left = door_turn(self.op, frac, door_angle_now(door, T0[:3, :3]))
+        turn = float(np.clip(phi, min(DOOR_STRIDE_RAD, left), self.max_turn_rad))
+        n = len(waypoints)
+        return [rotated_about(T0, axis, way * turn * (k + 1) / n, point) for k in range(n)]
+
+
+def bar_centre(handle: Region) -> np.ndarray:
+    """The grounded handle's bar centre (3,) (`handle_bar`: the region may take in the door behind it)."""
+    c = handle.points.mean(axis=0)
+    f = handle.info.get("facing")
+    u = np.array([-c[0], -c[1], 0.0]) if f is None else np.array([f[0], f[1], 0.0])
+    return handle_bar(handle.points, u / max(float(np.linalg.norm(u)), 1e-6))[0].mean(axis=0)
 
 
 def door_check(ctx: SkillContext, state: StepState, step: Step, sign: float, fraction: float) -> str | None:

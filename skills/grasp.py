@@ -199,8 +199,7 @@ def sample_handle_grasps(handle_pts: np.ndarray, reachable: Callable[[np.ndarray
     c = handle_pts.mean(axis=0)
     u = np.array([-c[0], -c[1], 0.0]) if facing is None else np.array([facing[0], facing[1], 0.0])
     u /= max(np.linalg.norm(u), 1e-6)  # out of the door front (toward the robot when closed)
-    s = (handle_pts - c) @ u
-    bar = handle_pts[s >= np.percentile(s, 50) - 1e-4]  # the bar (nearest the robot), not its posts
+    bar, u = handle_bar(handle_pts, u)
 
     def motion_score(T: np.ndarray) -> float:
         if along is not None:
@@ -221,6 +220,28 @@ def sample_handle_grasps(handle_pts: np.ndarray, reachable: Callable[[np.ndarray
     return out
 
 
+def handle_bar(handle_pts: np.ndarray, u: np.ndarray, depth_m: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+    """The bar of a grounded handle region (N, 3) whose door faces `u` (3,, unit, horizontal): the points
+    within `depth_m` of its front-most along u (the region may take in its posts and the door front behind
+    it); u then turned square to the bar's seen direction where it is horizontal (a region's facing is
+    rough on a yawed front). → (bar points (M, 3), u (3,))."""
+    def front(v: np.ndarray) -> np.ndarray:
+        s = handle_pts @ v
+        sel = handle_pts[s >= np.percentile(s, 99) - depth_m]
+        return sel if len(sel) >= 5 else handle_pts[s >= np.percentile(s, 50) - 1e-4]
+
+    bar = front(u)
+    axis = np.linalg.svd(bar - bar.mean(axis=0), full_matrices=False)[2][0]
+    if abs(axis[2]) < 0.5 and len(bar) >= 10:  # a horizontal bar: the door faces square to it
+        v = np.cross([0.0, 0.0, 1.0], axis)
+        v = np.array([v[0], v[1], 0.0]) / max(float(np.linalg.norm(v[:2])), 1e-6)
+        v = v if v @ u > 0 else -v
+        if v @ u > np.cos(np.radians(35.0)):
+            u = v
+            bar = front(u)
+    return bar, u
+
+
 def _handle_candidates(bar: np.ndarray, u: np.ndarray, standoff_m: float) -> Iterator[GraspCandidate]:
     """Grasp poses on a handle bar (N, 3) whose door faces `u` (3,), in order: from above (a horizontal
     bar, fingers straddling it front and back), then from the front at pitches 0–70° down."""
@@ -233,7 +254,7 @@ def _handle_candidates(bar: np.ndarray, u: np.ndarray, standoff_m: float) -> Ite
         T = np.eye(4)
         T[:3, :3] = np.stack([np.cross(y, a), y, a], axis=1)
         top = float(np.percentile(bar[:, 2], 90))
-        T[:3, 3] = [centre[0], centre[1], top - 0.006]  # fingertips reach just under the bar's top face
+        T[:3, 3] = [centre[0], centre[1], top]  # fingertips (11 mm past the TCP) about the bar's bottom face
         yield GraspCandidate(T, 0.02, 1.2, 0.0, approach=a, open_m=HANDLE_OPEN_M)
     for pitch_deg in (0.0, 25.0, 45.0, 60.0, 70.0):  # horizontal, then tilted down: easier wrists for low handles
         p = np.radians(pitch_deg)

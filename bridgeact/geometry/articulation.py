@@ -246,7 +246,7 @@ def door_angle_now(door: Door, R_world_ee: np.ndarray) -> float:
 
 # --- bottom-hinged doors past the arm's reach: let go, push the rest of the arc down -----------
 
-BOTTOM_PULL_FRACTION = 0.4  # prior: a top-down grasp on a bottom-hinged door's bar follows ~36° of its arc
+BOTTOM_PULL_FRACTION = 0.33  # prior: a grasp on a bottom-hinged door's bar follows ~30° of its arc
 LEAF_THICKNESS_M = 0.016  # prior: a door leaf's thickness (the inner face lies this far behind the outer)
 
 

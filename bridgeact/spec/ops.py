@@ -100,17 +100,18 @@ class OpSpec:
 
 _P = ParamSpec
 
-_SLIDE_AIM = _P("aim", str, "slide", choices=("slide", "flow"),
-                help="a drawer: the hand on its slide seen across the handle bar, at least 5 cm per prediction, "
-                     "or in the horizontal plane where the flow puts it (a hinged door follows its arc either way)")
+_JOINT_AIM = _P("aim", str, "joint", choices=("joint", "flow"),
+                help="the held hand on the joint's seen path at least a stride per prediction toward the goal "
+                     "(a drawer: its slide across the handle bar, 5 cm; a hinged door: its arc about the seen "
+                     "hinge, 8°), or where the flow puts it (a drawer in the horizontal plane, a door on its arc)")
 
 # The ten affordances the flow model learns (every op but `grasp`), in the order the planner lists them,
 # each with the parameters that scale its motion.
 AFFORDANCES: dict[str, tuple[ParamSpec, ...]] = {
     "pickup": (_P("height_m", float, 0.15, 0.03, 0.4, help="lift height"),),
     "place": (),
-    "open": (_P("fraction", float, 0.8, 0.05, 1.0, help="joint fraction to reach"), _SLIDE_AIM),
-    "close": (_P("fraction", float, 0.05, 0.0, 0.95, help="joint fraction to reach"), _SLIDE_AIM),
+    "open": (_P("fraction", float, 0.8, 0.05, 1.0, help="joint fraction to reach"), _JOINT_AIM),
+    "close": (_P("fraction", float, 0.05, 0.0, 0.95, help="joint fraction to reach"), _JOINT_AIM),
     "push": (_P("distance_m", float, 0.1, 0.01, 0.4, help="how far the target moves"),
              _P("direction", str, "away_from_robot", choices=("away_from_robot", "toward_robot", "left", "right"),
                 help="the way the target is pushed")),

@@ -21,6 +21,7 @@ from bridgeact.skills.grasp import GraspConfig, sample_grasps, sample_handle_gra
 from bridgeact.skills.registry import OPS
 from bridgeact.skills.state import StepState
 from bridgeact.spec import Step
+from bridgeact.spec.catalogue import ARTICULATED
 
 
 def _obstacles(ctx: SkillContext, obs, exclude: str) -> np.ndarray:
@@ -53,7 +54,9 @@ class PlanGrasp(StepBehaviour):
             cands = plugin.tool_grasps(self.ctx, obs, region.points, purpose)
         if cands is not None:
             pass
-        elif region.part is not None and "handle" in region.part:  # a grounded handle: grasp it from the front
+        elif (region.part is not None and "handle" in region.part) or self._handle_wanted(plugin):
+            # a grounded handle (or the whole object where the handle was asked for and not found: its bar
+            # is the front-most of it): grasp it from the front
             score = plugin.handle_grasp_score(self.ctx, purpose, region, obs) if plugin is not None else None
             cands = sample_handle_grasps(region.points, self.ctx.robot.reachable,
                                          facing=region.info.get("facing"), along=score)
@@ -69,6 +72,13 @@ class PlanGrasp(StepBehaviour):
             self.ctx.tracer.log_grasp(f"/world/grasps/step{self.step}", cands[0].T_world_ee, cands[0].width_m)
         self.feedback_message = f"{len(cands)} candidates, best width {cands[0].width_m * 100:.1f} cm"
         return Status.SUCCESS
+
+
+    def _handle_wanted(self, plugin) -> bool:
+        """The later op grasps its target by the handle (a door, a drawer): a recovered region is the
+        whole object, and its handle the part of it standing furthest out."""
+        return plugin is not None and self.purpose.target == self.object_id and plugin.spec.region == "handle" \
+            and self.ctx.objects[self.object_id].type in ARTICULATED
 
 
 class ExecuteGrasp(StepBehaviour):

@@ -49,8 +49,8 @@ def slide_axis(T_grasp: np.ndarray, centroid: np.ndarray, drawer: bool) -> np.nd
 @dataclass(frozen=True)
 class SlideAlong:
     """Each prediction's waypoints put on the slide line through the prediction's start `T0` (its height
-    and orientation kept): the flow's travel along `sign`·axis, at least `SLIDE_STRIDE_M` (less when
-    less is left of `distance_m` from the step's start) and at most `SLIDE_MAX_STRIDE_M`, ramped over
+    and orientation kept): the flow's travel along `sign`·axis, at least `SLIDE_STRIDE_M` and at most
+    `SLIDE_MAX_STRIDE_M`, never past what is left of `distance_m` (+1 cm) from the step's start, ramped over
     the waypoints. `read()` → (unit axis (3,) toward the robot, T_world_ee at the step's start), or None:
     the waypoints kept in the horizontal plane (`slide_in_plane`)."""
 
@@ -67,7 +67,8 @@ class SlideAlong:
         done = float((T0[:3, 3] - T_start[:3, 3]) @ u)
         left = self.distance_m - done + 0.01
         flow = float((waypoints[-1][:3, 3] - T0[:3, 3]) @ u)
-        stride = float(np.clip(flow, min(SLIDE_STRIDE_M, max(left, 0.01)), SLIDE_MAX_STRIDE_M))
+        most = min(SLIDE_MAX_STRIDE_M, max(left, 0.01))  # never past the distance asked
+        stride = float(np.clip(flow, min(SLIDE_STRIDE_M, most), most))
         out, n = [], len(waypoints)
         for k in range(n):
             V = T0.copy()

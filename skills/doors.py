@@ -70,7 +70,7 @@ class ArticulatedOp(FlowOp):
         if self.hinged(ctx, step):
             if self.value(step, "aim") == "joint":
                 frac = float(self.value(step, "fraction"))
-                return DoorArcStride(lambda: state.door, MAX_TURN_RAD, "open" if self.sign > 0 else "close", frac)
+                return DoorArcStride(lambda: state.door, MAX_TURN_RAD, self.sign > 0, frac)
             return DoorArc(lambda: state.door, MAX_TURN_RAD)
         return None
 
@@ -126,7 +126,7 @@ class DoorArcStride:
 
     read_door: Callable[[], "Door | None"]
     max_turn_rad: float
-    op: str  # "open" | "close"
+    opening: bool  # open (True) or close
     fraction: float
     is_arc = True  # FollowWaypoints IK-checks only an arc's first via point
 
@@ -137,10 +137,10 @@ class DoorArcStride:
         h = door.hinge
         point, axis = np.asarray(h.point, float), np.asarray(h.axis, float)
         flow = about_hinge(waypoints[-1:], T0, point, axis, self.max_turn_rad)[0]
-        way = door.sign if self.op == "open" else -door.sign  # the turn's sense about the axis toward the goal
+        way = door.sign if self.opening else -door.sign  # the turn's sense about the axis toward the goal
         phi = float(Rotation.from_matrix(flow[:3, :3] @ T0[:3, :3].T).as_rotvec() @ axis) * way
-        frac = min(self.fraction, BOTTOM_PULL_FRACTION) if self.op == "open" and h.kind == "bottom" else self.fraction
-        left = door_turn(self.op, frac, door_angle_now(door, T0[:3, :3]))
+        frac = min(self.fraction, BOTTOM_PULL_FRACTION) if self.opening and h.kind == "bottom" else self.fraction
+        left = door_turn("open" if self.opening else "close", frac, door_angle_now(door, T0[:3, :3]))
         turn = float(np.clip(phi, min(DOOR_STRIDE_RAD, left), self.max_turn_rad))
         n = len(waypoints)
         return [rotated_about(T0, axis, way * turn * (k + 1) / n, point) for k in range(n)]

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from py_trees.common import Status
 
+from bridgeact.geometry.articulation import PRISMATIC_WORDS
 from bridgeact.grounding.base import GroundingError, Region
 from bridgeact.skills.approach import approach_legs, phase_limit_s, scene_cloud, scene_top
 from bridgeact.skills.behaviours import StepBehaviour
@@ -21,7 +22,6 @@ from bridgeact.skills.grasp import GraspConfig, sample_grasps, sample_handle_gra
 from bridgeact.skills.registry import OPS
 from bridgeact.skills.state import StepState
 from bridgeact.spec import Step
-from bridgeact.spec.catalogue import ARTICULATED
 
 
 def _obstacles(ctx: SkillContext, obs, exclude: str) -> np.ndarray:
@@ -75,10 +75,11 @@ class PlanGrasp(StepBehaviour):
 
 
     def _handle_wanted(self, plugin) -> bool:
-        """The later op grasps its target by the handle (a door, a drawer): a recovered region is the
-        whole object, and its handle the part of it standing furthest out."""
+        """The later op grasps its target, a drawer, by the handle: a recovered region is the whole
+        drawer, and its handle the part of it standing furthest out (a hinged door's edge may stand out
+        further than its bar once it swings: not there)."""
         return plugin is not None and self.purpose.target == self.object_id and plugin.spec.region == "handle" \
-            and self.ctx.objects[self.object_id].type in ARTICULATED
+            and self.ctx.objects[self.object_id].type in PRISMATIC_WORDS
 
 
 class ExecuteGrasp(StepBehaviour):

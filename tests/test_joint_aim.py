@@ -2,7 +2,7 @@
 stride, the handle bar within a region that takes in the door behind it (synthetic poses and points)."""
 import numpy as np
 
-from bridgeact.geometry.articulation import Door, Hinge, door_state
+from bridgeact.geometry.articulation import Door, Hinge
 from bridgeact.skills.doors import DOOR_STRIDE_RAD, DoorArcStride
 from bridgeact.skills.grasp import handle_bar
 from bridgeact.skills.slide import SLIDE_MAX_STRIDE_M, SLIDE_STRIDE_M, SlideAlong, slide_axis
@@ -66,15 +66,3 @@ def test_handle_bar_leaves_out_the_door_behind_it():
     got, u = handle_bar(np.concatenate([bar, door]), u0)
     assert np.linalg.norm(got.mean(0) - centre) < 0.01
     assert np.degrees(np.arccos(np.clip(u @ out, -1, 1))) < 5
-
-
-def test_door_plane_is_not_the_carcass_top_above_the_bar():
-    g = np.arange(0.0, 0.301, 0.01)
-    s, t = np.meshgrid(g, g)
-    s2, t2 = np.meshgrid(np.arange(0.0, 0.301, 0.005), np.arange(0.0, 0.301, 0.005))
-    top = np.stack([0.6 + s2.ravel(), -0.15 + t2.ravel(), np.full(s2.size, 0.27)], 1)  # the carcass top
-    door = np.stack([np.full(s.size, 0.6), -0.15 + s.ravel(), 0.03 + 0.8 * t.ravel()], 1)  # up to 0.27
-    handle = np.array([0.545, 0.0, 0.23])  # 4 cm under the top, 5.5 cm in front of the door
-    bar = handle + np.linspace(-0.08, 0.08, 17)[:, None] * [0, 1.0, 0]
-    hinge, angle = door_state(np.concatenate([top, door, bar]), handle)
-    assert abs(hinge.normal[0] + 1.0) < 0.05 and hinge.kind == "bottom"

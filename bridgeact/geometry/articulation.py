@@ -36,8 +36,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 def door_plane(pts: np.ndarray, handle: np.ndarray, rng: np.random.Generator | None = None,
                iters: int = 300, tol_m: float = 0.006) -> tuple[np.ndarray, float, np.ndarray] | None:
-    """RANSAC plane n·x = d among `pts` (N, 3) near `handle` (3,) with the handle 3.5–9 cm in front and
-    the plane's points around the handle's foot on it.
+    """RANSAC plane n·x = d among `pts` (N, 3) near `handle` (3,) with the handle 3.5–9 cm in front.
 
     → (n (3,) pointing toward the handle, d, inlier mask (N,)), or None.
     """
@@ -60,14 +59,11 @@ def door_plane(pts: np.ndarray, handle: np.ndarray, rng: np.random.Generator | N
         if not 0.035 < off < 0.09:
             continue
         inl = np.abs(cand @ n - d) < tol_m
-        # the door is behind the handle: its inliers surround the handle's foot point (a carcass top the
-        # handle sits below ends at the door's front edge, short of the foot by the handle's standoff);
-        # of such planes, the one with the most inliers near the foot (not a large face farther off)
+        # the door is under the handle: its inliers must reach the handle's foot point
         foot = handle - off * n
-        r_foot = np.linalg.norm(cand[inl] - foot, axis=1)
-        if not np.any(r_foot < 0.03):
+        if not np.any(np.linalg.norm(cand[inl] - foot, axis=1) < 0.12):
             continue
-        k = int(np.sum(r_foot < 0.15))
+        k = int(inl.sum())
         if k > best_n:
             best, best_n = (n, d), k
     if best is None:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from py_trees.common import Status
 
+from bridgeact.geometry.articulation import PRISMATIC_WORDS
 from bridgeact.grounding.base import GroundingError, Region
 from bridgeact.skills.approach import approach_legs, phase_limit_s, scene_cloud, scene_top
 from bridgeact.skills.behaviours import StepBehaviour
@@ -53,7 +54,9 @@ class PlanGrasp(StepBehaviour):
             cands = plugin.tool_grasps(self.ctx, obs, region.points, purpose)
         if cands is not None:
             pass
-        elif region.part is not None and "handle" in region.part:  # a grounded handle: grasp it from the front
+        elif (region.part is not None and "handle" in region.part) or self._handle_wanted(plugin):
+            # a grounded handle (or the whole object where the handle was asked for and not found: its bar
+            # is the front-most of it): grasp it from the front
             score = plugin.handle_grasp_score(self.ctx, purpose, region, obs) if plugin is not None else None
             cands = sample_handle_grasps(region.points, self.ctx.robot.reachable,
                                          facing=region.info.get("facing"), along=score)
@@ -69,6 +72,14 @@ class PlanGrasp(StepBehaviour):
             self.ctx.tracer.log_grasp(f"/world/grasps/step{self.step}", cands[0].T_world_ee, cands[0].width_m)
         self.feedback_message = f"{len(cands)} candidates, best width {cands[0].width_m * 100:.1f} cm"
         return Status.SUCCESS
+
+
+    def _handle_wanted(self, plugin) -> bool:
+        """The later op grasps its target, a drawer, by the handle: a recovered region is the whole
+        drawer, and its handle the part of it standing furthest out (a hinged door's edge may stand out
+        further than its bar once it swings: not there)."""
+        return plugin is not None and self.purpose.target == self.object_id and plugin.spec.region == "handle" \
+            and self.ctx.objects[self.object_id].type in PRISMATIC_WORDS
 
 
 class ExecuteGrasp(StepBehaviour):

@@ -192,7 +192,10 @@ def door_state(pts: np.ndarray, handle: np.ndarray) -> tuple[Hinge, float] | Non
         return None
     fit = door_plane(pts, handle)
     front = carcass_front(pts, fit[2]) if fit is not None else None
-    return hinge, (opening_angle(hinge, front) if front is not None else 0.0)
+    if front is None:  # no carcass face seen: the prior that furniture faces the robot base
+        front = np.array([-hinge.point[0], -hinge.point[1], 0.0])
+        front = _unit(front) if np.linalg.norm(front) > 1e-6 else np.array([-1.0, 0.0, 0.0])
+    return hinge, opening_angle(hinge, front)
 
 
 def door_turn(op: str, fraction: float, angle: float) -> float:
@@ -239,7 +242,7 @@ def door_angle_now(door: Door, R_world_ee: np.ndarray) -> float:
 
 # --- bottom-hinged doors past the arm's reach: let go, push the rest of the arc down -----------
 
-BOTTOM_PULL_FRACTION = 0.4  # prior: a top-down grasp on a bottom-hinged door's bar follows ~36° of its arc
+BOTTOM_PULL_FRACTION = 0.33  # prior: a grasp on a bottom-hinged door's bar follows ~30° of its arc
 LEAF_THICKNESS_M = 0.016  # prior: a door leaf's thickness (the inner face lies this far behind the outer)
 
 

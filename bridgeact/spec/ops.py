@@ -100,6 +100,11 @@ class OpSpec:
 
 _P = ParamSpec
 
+_JOINT_AIM = _P("aim", str, "joint", choices=("joint", "flow"),
+                help="the held hand on the joint's seen path at least a stride per prediction toward the goal "
+                     "(a drawer: its slide across the handle bar, 5 cm; a hinged door: its arc about the seen "
+                     "hinge, 8°), or where the flow puts it (a drawer in the horizontal plane, a door on its arc)")
+
 # The ten affordances the flow model learns (every op but `grasp`), in the order the planner lists them,
 # each with the parameters that scale its motion.
 AFFORDANCES: dict[str, tuple[ParamSpec, ...]] = {
@@ -110,15 +115,18 @@ AFFORDANCES: dict[str, tuple[ParamSpec, ...]] = {
     "place": (_P("aim", str, "target", choices=("target", "flow"),
                  help="where the carry ends: over the seen target's centre (the flow's waypoints shifted "
                       "there, held above the target's top until over it), or where the flow puts it"),),
-    "open": (_P("fraction", float, 0.8, 0.05, 1.0, help="joint fraction to reach"),),
-    "close": (_P("fraction", float, 0.05, 0.0, 0.95, help="joint fraction to reach"),),
+    "open": (_P("fraction", float, 0.8, 0.05, 1.0, help="joint fraction to reach"), _JOINT_AIM),
+    "close": (_P("fraction", float, 0.05, 0.0, 0.95, help="joint fraction to reach"), _JOINT_AIM),
     "push": (_P("distance_m", float, 0.1, 0.01, 0.4, help="how far the target moves"),
              _P("direction", str, "away_from_robot", choices=("away_from_robot", "toward_robot", "left", "right"),
                 help="the way the target is pushed"),
              _P("aim", str, "direction", choices=("direction", "flow"),
                 help="which way the hand slides: along `direction` as far as the flow moves it, or where "
                      "the flow moves it on the table")),
-    "pull": (_P("distance_m", float, 0.12, 0.01, 0.4, help="how far the target comes toward the robot"),),
+    "pull": (_P("distance_m", float, 0.12, 0.01, 0.4, help="how far the target comes toward the robot"),
+             _P("aim", str, "slide", choices=("slide", "flow"),
+                help="the hand on the pull's seen line (a drawer's slide across its handle bar, else toward "
+                     "the robot) at least 5 cm per prediction, or in the horizontal plane where the flow puts it")),
     "pour": (_P("angle_deg", float, 110.0, 45.0, 160.0, help="tilt angle"),
              _P("aim", str, "target", choices=("target", "flow"),
                 help="where the lip ends: over the seen target's near side (the flow's waypoints shifted "

@@ -5,10 +5,11 @@ per op and for `multi`, with the failure reasons, into a results JSON (docs/gene
 
 Columns (runtime/regress.py's configurations over the same scenes and seeds):
   default     the shipped defaults (learned flow, rgbd grounder, affordance policy)
-  flow_alone  the learned flow with every hand-written aim/heading constraint off
-              (cut.aim=flow, hang_on.aim=flow, hang_on.heading=flow); mechanism constraints kept.
-              A scene whose plan has no cut or hang_on step is the default's configuration to the
-              letter: its default run is reported here too, marked "shared": "default"
+  flow_alone  the learned flow with every hand-written aim constraint off (each op parameter with a
+              `flow` choice set to it: cut.aim, hang_on.aim/heading, place.aim, pour.aim, pickup.lift,
+              push.aim, open/close.aim, pull.aim); mechanism constraints kept. A scene whose plan has
+              none of those ops (press) is the default's configuration to the letter: its default run
+              is reported here too, marked "shared": "default"
   keypoint    flow=keypoint (the straight-line keypoint baseline)
   scripted    policy=scripted (the privileged demonstrator)
   oracle      the default with grounder=oracle (simulator segmentation)
@@ -29,8 +30,18 @@ from pathlib import Path
 from typing import Any, Sequence
 
 ROOT = Path(__file__).resolve().parents[1]
-FLOW_ALONE = "cut.aim=flow,hang_on.aim=flow,hang_on.heading=flow"
-COLUMNS = {"default": {}, "flow_alone": {"param": FLOW_ALONE}, "keypoint": {"flow": "keypoint"},
+
+
+def _flow_alone() -> str:
+    """Every hand-written aim of the ops switched to the flow's own: each op parameter with a `flow` choice
+    (cut.aim, hang_on.aim and .heading, place.aim, pour.aim, pickup.lift, push.aim, open/close.aim,
+    pull.aim) set to `flow`; mechanism constraints (a held drawer in its plane, a door on its arc) stay."""
+    from bridgeact.spec.ops import AFFORDANCES
+
+    return ",".join(f"{op}.{p.name}=flow" for op, ps in AFFORDANCES.items() for p in ps
+                    if p.choices and "flow" in p.choices)
+
+COLUMNS = {"default": {}, "flow_alone": {"param": None}, "keypoint": {"flow": "keypoint"},
            "scripted": {"policy": "scripted"}, "oracle": {"grounder": "oracle"}}
 
 
@@ -39,7 +50,8 @@ def _configs() -> list[dict[str, str]]:
 
     base = {"policy": RUN_DEFAULTS["policy"], "grounder": RUN_DEFAULTS["grounder"], "flow": RUN_DEFAULTS["flow"],
             "embodiment": RUN_DEFAULTS["embodiment"], "param": ""}
-    return [{**base, **over} for over in COLUMNS.values()]
+    return [{**base, **{k: (v if v is not None else _flow_alone()) for k, v in over.items()}}
+            for over in COLUMNS.values()]
 
 
 def group_of(name: str) -> str:
@@ -109,7 +121,8 @@ def _commit() -> str:
         return "unknown"
 
 
-FLOW_ALONE_OPS = frozenset(k.split(".")[0] for k in FLOW_ALONE.split(","))
+def _flow_alone_ops() -> frozenset[str]:
+    return frozenset(k.split(".")[0] for k in _flow_alone().split(","))
 
 
 def _ops_of(scn, resolve) -> set[str]:
@@ -131,14 +144,14 @@ def _previous(path: Path, scene_dir: Path) -> dict[tuple, dict[str, Any]]:
 
 def run_columns(planned: list, seeds: int, jobs: int, previous: dict | None, resolve) -> tuple[list, bool]:
     """→ (one report per column, interrupted). The flow-alone column differs from the default only in the
-    parameters of FLOW_ALONE_OPS: a scene whose plan has none of them is the default's run (the same
+    parameters of `_flow_alone_ops()`: a scene whose plan has none of them is the default's run (the same
     configuration to the letter, so the same result), reported in both and marked `shared`."""
     from bridgeact.runtime.regress import compare
 
     cfgs = _configs()
     names = list(COLUMNS)
     fa = names.index("flow_alone")
-    own = [scn for scn in planned if _ops_of(scn, resolve) & FLOW_ALONE_OPS]
+    own = [scn for scn in planned if _ops_of(scn, resolve) & _flow_alone_ops()]
     rest = [c for i, c in enumerate(cfgs) if i != fa]
     reports = compare(planned, seeds, jobs, rest, None, resolve, previous=previous)
     interrupted = any(r.get("interrupted") for r in reports)

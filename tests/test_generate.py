@@ -288,7 +288,9 @@ def test_benchmark_table_per_op_and_column():
     spec.loader.exec_module(bench)
     assert bench.group_of("hang_on_test_s0_0003") == "hang_on" and bench.group_of("multi_train_s2_0010") == "multi"
     assert len(bench._configs()) == len(bench.COLUMNS) == 5
-    assert bench._configs()[1]["param"] == "cut.aim=flow,hang_on.aim=flow,hang_on.heading=flow"
+    alone = bench._configs()[1]["param"].split(",")
+    assert {"cut.aim=flow", "hang_on.aim=flow", "hang_on.heading=flow", "place.aim=flow", "push.aim=flow"} <= set(alone)
+    assert all(p.endswith("=flow") for p in alone) and bench._configs()[0]["param"] == ""
 
     def run(name, ok, why=""):
         return {"scenario": name, "success": ok, "failure": None if ok else {"op": "pour", "reason": why}}

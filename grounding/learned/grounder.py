@@ -19,6 +19,7 @@ import numpy as np
 
 from bridgeact.grounding.base import Grounder, GroundingError, Observation, Region
 from bridgeact.grounding.learned.features import colour_query, point_features, segment_features
+from bridgeact.grounding.learned.relations import RelationalPhrase, RelationConfig, parse_relation, resolve
 from bridgeact.grounding.learned.segments import SegmentConfig, Segments, segment
 from bridgeact.grounding.lexicon import PARTS, canonical_part, parse_phrase
 
@@ -48,7 +49,8 @@ class LearnedGrounder(Grounder):
     name = "learned"
 
     def __init__(self, weights: str = "", threshold: float = 0.5, min_points: int = 15, n_points: int = 32,
-                 net: Any = None, seg_cfg: SegmentConfig | None = None, text_encoder: Any = None) -> None:
+                 net: Any = None, seg_cfg: SegmentConfig | None = None, text_encoder: Any = None,
+                 relations: bool = True, relation_cfg: RelationConfig | None = None) -> None:
         if not 0 < threshold < 1:
             raise ValueError(f"`threshold` must be in (0, 1), got {threshold}")
         if net is None:
@@ -65,23 +67,60 @@ class LearnedGrounder(Grounder):
             raise ValueError("`text_encoder` is needed with a given `net`")
         self.net, self.seg_cfg, self.enc = net.eval(), seg_cfg or SegmentConfig(), text_encoder
         self.threshold, self.min_points, self.n_points = threshold, min_points, n_points
+        self.relations, self.relation_cfg = relations, relation_cfg or RelationConfig()
 
     def ground(self, obs: Observation, object_id: str, text: str, part: str | None = None) -> Region:
-        import torch
-
         if not isinstance(text, str) or not text.strip():
             raise GroundingError("the phrase is empty: nothing to look for")
-        parsed = parse_phrase(text)
+        scene = self._encode(obs)
+        segs = scene[0]
+        rel = parse_relation(text) if self.relations else RelationalPhrase(text, None)
+        cands, parsed = self._candidates(scene, rel.base if rel.relation else text,
+                                         relation_head=rel.relation is None)
+        if rel.relation and cands:
+            cands = self._resolve(scene, cands, rel)
+        if not cands:
+            raise GroundingError(f"`{text}` is not in view (no candidate scores >= {self.threshold})")
+        chosen = np.isin(segs.seg, cands[0]["segments"])
+        recovered, part_name = False, canonical_part(part) if part else None
+        if part:
+            in_part = self._part(segs, chosen, scene[2], scene[3], part_name)
+            if in_part is not None and in_part.sum() >= self.min_points:
+                chosen = in_part
+            else:
+                recovered = True
+        info = {"candidates": [{k: v for k, v in c.items() if k != "segments"} for c in cands],
+                "accept": self.threshold, "phrase": text, "colour": parsed.colour, "part_class": part_name,
+                "relation": rel.relation}
+        return self._region(obs, segs, chosen, object_id, None if recovered else part, float(cands[0]["score"]),
+                            recovered, info)
+
+    def _encode(self, obs: Observation) -> tuple[Any, ...]:
+        """The phrase-independent half: segments, their features, point features, tokens h0 and the
+        same-object matrix ((S, S) bool)."""
+        import torch
+
         segs = segment(obs, self.seg_cfg)
         f = segment_features(segs, self.n_points)
         T = torch.from_numpy
         with torch.no_grad():
             colour, valid = T(f.colour)[None], torch.ones(1, segs.n_segments, dtype=torch.bool)
             pf, h0, pair = self.net.encode_scene(T(f.points)[None], T(f.geo)[None], T(f.box)[None], colour, valid)
+        return segs, (colour, valid), pf, h0, pair[0].numpy() > 0
+
+    def _candidates(self, scene: tuple[Any, ...], text: str, relation_head: bool = True
+                    ) -> tuple[list[dict[str, Any]], Any]:
+        """The objects `text` names, best first: {score, points, centroid, segments}; and the parsed phrase.
+        `relation_head=False`: every object the description fits (the network's relation term left out)."""
+        import torch
+
+        segs, (colour, valid), _, h0, same = scene
+        parsed = parse_phrase(text)
+        with torch.no_grad():
             emb = self.enc.encode([parsed.encoder_text or text])[None]  # (1, 1, D)
             ref = self.net.referents(h0, colour, valid, emb,
-                                     T(colour_query(parsed))[None, None])[0, 0].sigmoid().numpy()  # (S,)
-            same = pair[0].numpy() > 0  # (S, S) one object
+                                     torch.from_numpy(colour_query(parsed))[None, None],
+                                     relation=relation_head)[0, 0].sigmoid().numpy()  # (S,)
         groups = _groups(ref > self.threshold, same)
         for s in np.flatnonzero((ref > self.threshold / 2) & (ref <= self.threshold)):  # a weak part joins its object
             for g in groups:
@@ -95,21 +134,22 @@ class LearnedGrounder(Grounder):
                 cands.append({"score": float(ref[g].max()), "points": int(m.sum()),
                               "centroid": [round(float(x), 4) for x in segs.points[m].mean(0)], "segments": g})
         cands.sort(key=lambda c: -c["score"])
-        best_seen = float(ref.max()) if len(ref) else 0.0
-        if not cands:
-            raise GroundingError(f"`{text}` is not in view (best candidate score {best_seen:.2f} < {self.threshold})")
-        chosen = np.isin(segs.seg, cands[0]["segments"])
-        recovered, part_name = False, canonical_part(part) if part else None
-        if part:
-            in_part = self._part(segs, chosen, pf, h0, part_name)
-            if in_part is not None and in_part.sum() >= self.min_points:
-                chosen = in_part
-            else:
-                recovered = True
-        return self._region(obs, segs, chosen, object_id, None if recovered else part, float(cands[0]["score"]),
-                            recovered, {"candidates": [{k: v for k, v in c.items() if k != "segments"} for c in cands],
-                                        "accept": self.threshold, "phrase": text, "colour": parsed.colour,
-                                        "part_class": part_name})
+        return cands, parsed
+
+    def _resolve(self, scene: tuple[Any, ...], cands: list[dict[str, Any]], rel: RelationalPhrase
+                 ) -> list[dict[str, Any]]:
+        """The description's candidates re-ordered and re-scored by the phrase's relation (relations.py);
+        [] when the reference of `next_to` is not in view."""
+        segs = scene[0]
+        ref_xy = None
+        if rel.relation == "next_to":
+            refs, _ = self._candidates(scene, rel.reference or "")
+            if not refs:
+                return []
+            ref_xy = np.asarray(refs[0]["centroid"][:2])
+        pts = [segs.points[np.isin(segs.seg, c["segments"])] for c in cands]
+        order, scores = resolve([c["score"] for c in cands], pts, rel.relation or "", ref_xy, self.relation_cfg)
+        return [{**cands[i], "score": scores[i], "description_score": cands[i]["score"]} for i in order]
 
     def _part(self, segs: Segments, chosen: np.ndarray, pf: Any, h0: Any, part_name: str | None) -> np.ndarray | None:
         """(N,) bool: the chosen object's points whose part class is `part_name`, or None (unknown part)."""

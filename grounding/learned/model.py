@@ -147,9 +147,11 @@ class GroundingNet(nn.Module):
         """point_f (…, P, h), h0 (…, d) of their segment → part logits (…, P, N_PART_CLASSES)."""
         return self.part(torch.cat([point_f, h0[..., None, :].expand(*point_f.shape[:-1], -1)], dim=-1))
 
-    def referents(self, h0: Tensor, colour: Tensor, seg_mask: Tensor, text: Tensor, query: Tensor) -> Tensor:
+    def referents(self, h0: Tensor, colour: Tensor, seg_mask: Tensor, text: Tensor, query: Tensor,
+                  relation: bool = True) -> Tensor:
         """h0 (B, S, d), colour (B, S, 2, 3), seg_mask (B, S) True = a real segment, text (B, Q, text_dim),
-        query (B, Q, 2, 4) → (B, Q, S) logits: the phrase names segment s."""
+        query (B, Q, 2, 4) → (B, Q, S) logits: the phrase names segment s. `relation=False` leaves the
+        relation head's term out: every segment the description fits, not only the extreme one."""
         B, S, d = h0.shape
         Q = text.shape[1]
         tok = h0[:, None] + self.token_colour(colour_distances(colour, query))  # (B, Q, S, d)
@@ -159,7 +161,7 @@ class GroundingNet(nn.Module):
         pad = ~pad[:, None].expand(-1, Q, -1).reshape(B * Q, 1 + S)
         y = self.encoder(x, src_key_padding_mask=pad)
         fit = self.referent(y[:, 1:]).squeeze(-1)  # (B·Q, S)
-        if self.cfg.relation_head:
+        if self.cfg.relation_head and relation:
             fit = fit + self._relation(y, fit, seg_mask, B, Q)
         return fit.reshape(B, Q, S)
 

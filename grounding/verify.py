@@ -1,9 +1,12 @@
 """The grounding verifier: is a grounded region what the phrase names? A verdict with a reason.
 
-  not_found         the grounder found nothing the phrase names (GroundingError), or its best
-                    candidate scores below the grounder's acceptance (`info["accept"]`)
+  not_found         the grounder found nothing the phrase names (GroundingError), its best
+                    candidate scores below the grounder's acceptance (`info["accept"]`), or the best
+                    candidate does not look like the phrase's type: its `type_score` (the grounder's
+                    score for "the <type>" alone, where it reports one) is below `min_type_score` —
+                    "the green bottle" answered by a green mug
   ambiguous         a second candidate object also scores at or above the acceptance and at least
-                    `rival_share` of the best: the phrase fits two objects (both scores and
+                    `rival_share` of the best, and passes the type check too: the phrase fits two objects (both scores and
                     centroids are in the verdict)
   part_recovered    the part was not found, the region is the whole object — the one recovery
                     (the verdict passes, and says so)
@@ -48,6 +51,7 @@ class VerifyConfig:
     slack_m: float = 0.04
     default_accept: float = 0.5
     rival_share: float = 0.8
+    min_type_score: float = 0.1
 
     def __post_init__(self) -> None:
         if self.size_ratio < 1:
@@ -56,6 +60,8 @@ class VerifyConfig:
             raise ValueError(f"`slack_m` must be >= 0, got {self.slack_m}")
         if not 0 < self.rival_share <= 1:
             raise ValueError(f"`rival_share` must be in (0, 1], got {self.rival_share}")
+        if not 0 <= self.min_type_score < 1:
+            raise ValueError(f"`min_type_score` must be in [0, 1), got {self.min_type_score}")
 
 
 def type_extent(type_: str) -> tuple[float, float]:
@@ -85,8 +91,15 @@ def verify(region: Region, type_: str | None = None, part: str | None = None,
     cents = [list(c.get("centroid", [])) for c in cands]
     if cands and scores[0] < accept:
         return Verdict(False, "not_found", f"best candidate scores {scores[0]:.2f} < {accept:.2f}", scores, cents)
-    if len(cands) >= 2 and scores[1] >= accept and scores[1] >= cfg.rival_share * scores[0]:
-        where = "; ".join(f"{s:.2f} at ({', '.join(f'{x:.2f}' for x in c[:2])})" for s, c in zip(scores[:2], cents[:2]))
+    looks = [c.get("type_score") is None or float(c["type_score"]) >= cfg.min_type_score for c in cands]
+    if cands and not looks[0]:
+        return Verdict(False, "not_found", f"the best candidate does not look like the phrase's type "
+                       f"(type score {float(cands[0]['type_score']):.2f} < {cfg.min_type_score:.2f})", scores, cents)
+    rivals = [i for i in range(1, len(cands)) if looks[i] and scores[i] >= accept
+              and scores[i] >= cfg.rival_share * scores[0]]
+    if rivals:
+        pair = [0, rivals[0]]
+        where = "; ".join(f"{scores[i]:.2f} at ({', '.join(f'{x:.2f}' for x in cents[i][:2])})" for i in pair)
         return Verdict(False, "ambiguous", f"two objects fit the phrase: {where}", scores, cents)
     if type_ is not None and type_ in TYPE_SIZES and not (part and not region.recovered) and len(region.points):
         h_max, r_max = type_extent(type_)

@@ -21,7 +21,18 @@ from bridgeact.grounding.base import Grounder, GroundingError, Observation, Regi
 from bridgeact.grounding.learned.features import colour_query, point_features, segment_features
 from bridgeact.grounding.learned.relations import RelationalPhrase, RelationConfig, parse_relation, resolve
 from bridgeact.grounding.learned.segments import SegmentConfig, Segments, segment
-from bridgeact.grounding.lexicon import PARTS, canonical_part, parse_phrase
+from bridgeact.grounding.learned.model import LAB_W
+from bridgeact.grounding.lexicon import PARTS, canonical_part, parse_phrase, srgb_to_lab
+from bridgeact.spec import FRUIT_SHAPES, TYPE_SIZES
+
+
+TYPE_WORDS = tuple(TYPE_SIZES) + tuple(FRUIT_SHAPES)
+
+
+def type_word(text: str) -> str | None:
+    """The last catalogue type or fruit word of `text` ("the mug with a handle" → mug), or None."""
+    words = [w for w in text.lower().split() if w in TYPE_WORDS]
+    return words[-1] if words else None
 
 
 def _groups(named: np.ndarray, same: np.ndarray) -> list[list[int]]:
@@ -79,6 +90,7 @@ class LearnedGrounder(Grounder):
                                          relation_head=rel.relation is None)
         if rel.relation and cands:
             cands = self._resolve(scene, cands, rel)
+        self._attributes(scene, cands, parsed)
         if not cands:
             raise GroundingError(f"`{text}` is not in view (no candidate scores >= {self.threshold})")
         chosen = np.isin(segs.seg, cands[0]["segments"])
@@ -135,6 +147,31 @@ class LearnedGrounder(Grounder):
                               "centroid": [round(float(x), 4) for x in segs.points[m].mean(0)], "segments": g})
         cands.sort(key=lambda c: -c["score"])
         return cands, parsed
+
+    def _attributes(self, scene: tuple[Any, ...], cands: list[dict[str, Any]], parsed: Any) -> None:
+        """Adds to each candidate what the verifier checks it by: `colour_de`, the ΔE (lightness weighted
+        as the model's) between the phrase's colour and the nearer of the candidate's median and bright
+        colours (None without a colour word), and `type_score`, the model's score for "the <type>" alone
+        — the phrase's last catalogue type or fruit word (None when it names none: "the thing you cut with")."""
+        import torch
+
+        segs, (colour, valid), _, h0, same = scene
+        noun = type_word(parsed.encoder_text)
+        plain = None
+        if noun is not None:
+            with torch.no_grad():
+                emb = self.enc.encode([f"the {noun}"])[None]
+                plain = self.net.referents(h0, colour, valid, emb, torch.zeros(1, 1, 2, 4),
+                                           relation=False)[0, 0].sigmoid().numpy()  # (S,)
+        want = None if parsed.colour is None else srgb_to_lab(np.asarray(parsed.rgb()))
+        w = np.asarray(LAB_W, np.float32)
+        for c in cands:
+            c["type_score"] = None if plain is None else round(float(plain[c["segments"]].max()), 4)
+            c["colour_de"] = None
+            if want is not None:
+                lab = segs.lab[np.isin(segs.seg, c["segments"])]
+                bright = lab[lab[:, 0] >= np.quantile(lab[:, 0], 2 / 3)].mean(0)
+                c["colour_de"] = round(min(float(np.linalg.norm((x - want) * w)) for x in (np.median(lab, 0), bright)), 2)
 
     def _resolve(self, scene: tuple[Any, ...], cands: list[dict[str, Any]], rel: RelationalPhrase
                  ) -> list[dict[str, Any]]:

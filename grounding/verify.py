@@ -6,7 +6,12 @@
                     score for "the <type>" alone, where it reports one) is below `min_type_score` —
                     "the green bottle" answered by a green mug
   ambiguous         a second candidate object also scores at or above the acceptance and at least
-                    `rival_share` of the best, and passes the type check too: the phrase fits two objects (both scores and
+                    `rival_share` of the best, and passes the type check too: the phrase fits two objects
+                    (both scores and centroids are in the verdict); or a lookalike the grounder reports
+                    (`info["lookalikes"]`: an object outside the candidates whose "the <type>" score is
+                    at least `lookalike_type_score`) whose colour is as near the phrase's colour as the
+                    best candidate's, within `lookalike_colour_de` (ΔE) — two cups of one colour, one
+                    of them much smaller than the description led the grounder to expect (both scores and
                     centroids are in the verdict)
   part_recovered    the part was not found, the region is the whole object — the one recovery
                     (the verdict passes, and says so)
@@ -52,6 +57,8 @@ class VerifyConfig:
     default_accept: float = 0.5
     rival_share: float = 0.8
     min_type_score: float = 0.1
+    lookalike_type_score: float = 0.3
+    lookalike_colour_de: float = 5.0
 
     def __post_init__(self) -> None:
         if self.size_ratio < 1:
@@ -62,6 +69,8 @@ class VerifyConfig:
             raise ValueError(f"`rival_share` must be in (0, 1], got {self.rival_share}")
         if not 0 <= self.min_type_score < 1:
             raise ValueError(f"`min_type_score` must be in [0, 1), got {self.min_type_score}")
+        if not 0 < self.lookalike_type_score <= 1:
+            raise ValueError(f"`lookalike_type_score` must be in (0, 1], got {self.lookalike_type_score}")
 
 
 def type_extent(type_: str) -> tuple[float, float]:
@@ -101,6 +110,12 @@ def verify(region: Region, type_: str | None = None, part: str | None = None,
         pair = [0, rivals[0]]
         where = "; ".join(f"{scores[i]:.2f} at ({', '.join(f'{x:.2f}' for x in cents[i][:2])})" for i in pair)
         return Verdict(False, "ambiguous", f"two objects fit the phrase: {where}", scores, cents)
+    look = _lookalike(region, cfg)
+    if cands and look is not None:
+        return Verdict(False, "ambiguous", f"another object looks like the phrase too: {scores[0]:.2f} at "
+                       f"({', '.join(f'{x:.2f}' for x in cents[0][:2])}); a lookalike (type score "
+                       f"{look['type_score']:.2f}) at ({', '.join(f'{x:.2f}' for x in look['centroid'][:2])})",
+                       scores, cents + [list(look["centroid"])])
     if type_ is not None and type_ in TYPE_SIZES and not (part and not region.recovered) and len(region.points):
         h_max, r_max = type_extent(type_)
         p = region.points
@@ -113,6 +128,18 @@ def verify(region: Region, type_: str | None = None, part: str | None = None,
     if part and region.recovered:
         return Verdict(True, "part_recovered", f"`{part}` not found; the whole object instead", scores, cents)
     return Verdict(True, "ok", "", scores, cents)
+
+
+def _lookalike(region: Region, cfg: VerifyConfig) -> dict[str, Any] | None:
+    """The first lookalike (see the module docstring) that makes the phrase ambiguous, or None."""
+    cands = region.info.get("candidates") or []
+    best_de = cands[0].get("colour_de") if cands else None
+    for look in region.info.get("lookalikes") or []:
+        if float(look["type_score"]) < cfg.lookalike_type_score:
+            continue
+        if best_de is None or look.get("colour_de") is None or look["colour_de"] <= best_de + cfg.lookalike_colour_de:
+            return look
+    return None
 
 
 def ground_verified(grounder: Grounder, obs: Observation, object_id: str, text: str, part: str | None = None,

@@ -33,3 +33,15 @@ def test_no_type_score_passes():
 def test_min_type_score_validates():
     with pytest.raises(ValueError, match="`min_type_score` must be in"):
         VerifyConfig(min_type_score=1.0)
+
+
+def test_a_lookalike_of_the_same_colour_is_ambiguous():
+    r = _region((0.99, 0.9))
+    r.info["candidates"][0]["colour_de"] = 12.0
+    r.info["lookalikes"] = [{"type_score": 0.6, "colour_de": 14.0, "centroid": [0.6, 0.2, 0.04]}]
+    v = verify(r, "cup")
+    assert v.reason == "ambiguous" and "lookalike" in v.message
+    r.info["lookalikes"][0]["colour_de"] = 40.0  # another colour: no rival
+    assert verify(r, "cup").ok
+    r.info["lookalikes"][0].update(colour_de=14.0, type_score=0.1)  # does not look like a cup enough
+    assert verify(r, "cup").ok

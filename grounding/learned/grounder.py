@@ -61,7 +61,8 @@ class LearnedGrounder(Grounder):
 
     def __init__(self, weights: str = "", threshold: float = 0.5, min_points: int = 15, n_points: int = 32,
                  net: Any = None, seg_cfg: SegmentConfig | None = None, text_encoder: Any = None,
-                 relations: bool = True, relation_cfg: RelationConfig | None = None) -> None:
+                 relations: bool = True, relation_cfg: RelationConfig | None = None,
+                 lookalike_score: float = 0.05) -> None:
         if not 0 < threshold < 1:
             raise ValueError(f"`threshold` must be in (0, 1), got {threshold}")
         if net is None:
@@ -79,6 +80,7 @@ class LearnedGrounder(Grounder):
         self.net, self.seg_cfg, self.enc = net.eval(), seg_cfg or SegmentConfig(), text_encoder
         self.threshold, self.min_points, self.n_points = threshold, min_points, n_points
         self.relations, self.relation_cfg = relations, relation_cfg or RelationConfig()
+        self.lookalike_score = lookalike_score
 
     def ground(self, obs: Observation, object_id: str, text: str, part: str | None = None) -> Region:
         if not isinstance(text, str) or not text.strip():
@@ -90,7 +92,8 @@ class LearnedGrounder(Grounder):
                                          relation_head=rel.relation is None)
         if rel.relation and cands:
             cands = self._resolve(scene, cands, rel)
-        self._attributes(scene, cands, parsed)
+        plain = self._attributes(scene, cands, parsed)
+        lookalikes = self._lookalikes(scene, cands, plain, parsed) if rel.relation is None else []
         if not cands:
             raise GroundingError(f"`{text}` is not in view (no candidate scores >= {self.threshold})")
         chosen = np.isin(segs.seg, cands[0]["segments"])
@@ -103,7 +106,7 @@ class LearnedGrounder(Grounder):
                 recovered = True
         info = {"candidates": [{k: v for k, v in c.items() if k != "segments"} for c in cands],
                 "accept": self.threshold, "phrase": text, "colour": parsed.colour, "part_class": part_name,
-                "relation": rel.relation}
+                "relation": rel.relation, "lookalikes": lookalikes}
         return self._region(obs, segs, chosen, object_id, None if recovered else part, float(cands[0]["score"]),
                             recovered, info)
 
@@ -148,7 +151,7 @@ class LearnedGrounder(Grounder):
         cands.sort(key=lambda c: -c["score"])
         return cands, parsed
 
-    def _attributes(self, scene: tuple[Any, ...], cands: list[dict[str, Any]], parsed: Any) -> None:
+    def _attributes(self, scene: tuple[Any, ...], cands: list[dict[str, Any]], parsed: Any) -> np.ndarray | None:
         """Adds to each candidate what the verifier checks it by: `colour_de`, the ΔE (lightness weighted
         as the model's) between the phrase's colour and the nearer of the candidate's median and bright
         colours (None without a colour word), and `type_score`, the model's score for "the <type>" alone
@@ -172,6 +175,28 @@ class LearnedGrounder(Grounder):
                 lab = segs.lab[np.isin(segs.seg, c["segments"])]
                 bright = lab[lab[:, 0] >= np.quantile(lab[:, 0], 2 / 3)].mean(0)
                 c["colour_de"] = round(min(float(np.linalg.norm((x - want) * w)) for x in (np.median(lab, 0), bright)), 2)
+        return plain
+
+    def _lookalikes(self, scene: tuple[Any, ...], cands: list[dict[str, Any]], plain: np.ndarray | None,
+                    parsed: Any) -> list[dict[str, Any]]:
+        """Objects that are not candidates but whose "the <type>" score (`plain`, (S,)) is at least
+        `lookalike_score`: {type_score, colour_de, centroid} — the verifier's second look for a rival the
+        phrase's description missed (a cup much smaller than the other)."""
+        if plain is None or not cands:
+            return []
+        segs, _, _, _, same = scene
+        taken = {int(x) for c in cands for x in c["segments"]}
+        out = []
+        for g in _groups(plain >= self.lookalike_score, same):
+            g = [s for s in g if s not in taken]
+            m = np.isin(segs.seg, g)
+            if m.sum() >= self.min_points:
+                c = {"score": 0.0, "segments": g}
+                out.append(c)
+        self._attributes(scene, out, parsed)
+        return [{"type_score": c["type_score"], "colour_de": c["colour_de"],
+                 "centroid": [round(float(x), 4) for x in segs.points[np.isin(segs.seg, c["segments"])].mean(0)]}
+                for c in out]
 
     def _resolve(self, scene: tuple[Any, ...], cands: list[dict[str, Any]], rel: RelationalPhrase
                  ) -> list[dict[str, Any]]:

@@ -49,3 +49,11 @@ def test_resolve_a_tie_keeps_both_scores():
 def test_relation_config_validates():
     with pytest.raises(ValueError, match="`tie_m` must be > 0"):
         RelationConfig(tie_m=0)
+
+
+def test_type_word_is_the_last_catalogue_noun():
+    from bridgeact.grounding.learned.grounder import type_word
+
+    assert type_word("the mug with a handle") == "mug"
+    assert type_word("the apple") == "apple"
+    assert type_word("the thing you cut with") is None

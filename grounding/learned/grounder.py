@@ -8,6 +8,12 @@ it) → the best instance is the region; every instance is reported in `info["ca
 (two). A part ("handle", "drawer front" …) is the object's points whose part-head class is that part;
 fewer than `min_points` of them → the whole object with `recovered=True`.
 
+A relational phrase ("the red cup on the left", "the mug next to the plate") is split by
+relations.py: the model grounds the description alone (its relation term left out) and the relation
+picks the extreme candidate by geometry. Each candidate carries `type_score` (the model's score for
+"the <type>" alone) and `colour_de` (the phrase colour's ΔE to it), and `info["lookalikes"]` lists
+objects outside the candidates that look like the type — what the verifier checks (grounding/verify.py).
+
 Reads the camera only (rgb, depth, K, T_world_cam, self_mask) — never seg or labels.
 """
 from __future__ import annotations

@@ -68,9 +68,12 @@ class LearnedGrounder(Grounder):
     def __init__(self, weights: str = "", threshold: float = 0.5, min_points: int = 15, n_points: int = 32,
                  net: Any = None, seg_cfg: SegmentConfig | None = None, text_encoder: Any = None,
                  relations: bool = True, relation_cfg: RelationConfig | None = None,
-                 lookalike_score: float = 0.05) -> None:
+                 lookalike_score: float = 0.05, relation_lookalike: tuple[float, float] = (0.1, 10.0)) -> None:
         if not 0 < threshold < 1:
             raise ValueError(f"`threshold` must be in (0, 1), got {threshold}")
+        if not 0 < lookalike_score <= relation_lookalike[0] <= 1 or relation_lookalike[1] < 0:
+            raise ValueError(f"`lookalike_score` must be in (0, `relation_lookalike[0]`] <= 1 and `relation_lookalike[1]` "
+                             f">= 0, got {lookalike_score}, {relation_lookalike}")
         if net is None:
             from bridgeact.grounding.learned.weights import DEFAULT_WEIGHTS, load_checkpoint
 
@@ -86,7 +89,7 @@ class LearnedGrounder(Grounder):
         self.net, self.seg_cfg, self.enc = net.eval(), seg_cfg or SegmentConfig(), text_encoder
         self.threshold, self.min_points, self.n_points = threshold, min_points, n_points
         self.relations, self.relation_cfg = relations, relation_cfg or RelationConfig()
-        self.lookalike_score = lookalike_score
+        self.lookalike_score, self.relation_lookalike = lookalike_score, relation_lookalike
 
     def ground(self, obs: Observation, object_id: str, text: str, part: str | None = None) -> Region:
         if not isinstance(text, str) or not text.strip():
@@ -96,10 +99,14 @@ class LearnedGrounder(Grounder):
         rel = parse_relation(text) if self.relations else RelationalPhrase(text, None)
         cands, parsed = self._candidates(scene, rel.base if rel.relation else text,
                                          relation_head=rel.relation is None)
-        if rel.relation and cands:
-            cands = self._resolve(scene, cands, rel)
         plain = self._attributes(scene, cands, parsed)
-        lookalikes = self._lookalikes(scene, cands, plain, parsed) if rel.relation is None else []
+        lookalikes = self._lookalikes(scene, cands, plain, parsed)
+        if rel.relation and cands:
+            best_de = cands[0]["colour_de"]
+            cands += [{**lk, "score": cands[0]["score"]} for lk in lookalikes  # the description's missed twins
+                      if lk["type_score"] >= self.relation_lookalike[0]
+                      and (best_de is None or lk["colour_de"] <= best_de + self.relation_lookalike[1])]
+            cands, lookalikes = self._resolve(scene, cands, rel), []
         if not cands:
             raise GroundingError(f"`{text}` is not in view (no candidate scores >= {self.threshold})")
         chosen = np.isin(segs.seg, cands[0]["segments"])
@@ -112,7 +119,8 @@ class LearnedGrounder(Grounder):
                 recovered = True
         info = {"candidates": [{k: v for k, v in c.items() if k != "segments"} for c in cands],
                 "accept": self.threshold, "phrase": text, "colour": parsed.colour, "part_class": part_name,
-                "relation": rel.relation, "lookalikes": lookalikes}
+                "relation": rel.relation,
+                "lookalikes": [{k: v for k, v in c.items() if k != "segments"} for c in lookalikes]}
         return self._region(obs, segs, chosen, object_id, None if recovered else part, float(cands[0]["score"]),
                             recovered, info)
 
@@ -200,9 +208,11 @@ class LearnedGrounder(Grounder):
                 c = {"score": 0.0, "segments": g}
                 out.append(c)
         self._attributes(scene, out, parsed)
-        return [{"type_score": c["type_score"], "colour_de": c["colour_de"],
-                 "centroid": [round(float(x), 4) for x in segs.points[np.isin(segs.seg, c["segments"])].mean(0)]}
-                for c in out]
+        for c in out:
+            m = np.isin(segs.seg, c["segments"])
+            c.update(points=int(m.sum()), centroid=[round(float(x), 4) for x in segs.points[m].mean(0)])
+            del c["score"]
+        return out
 
     def _resolve(self, scene: tuple[Any, ...], cands: list[dict[str, Any]], rel: RelationalPhrase
                  ) -> list[dict[str, Any]]:

@@ -194,8 +194,9 @@ class LearnedGrounder(Grounder):
     def _lookalikes(self, scene: tuple[Any, ...], cands: list[dict[str, Any]], plain: np.ndarray | None,
                     parsed: Any) -> list[dict[str, Any]]:
         """Objects that are not candidates but whose "the <type>" score (`plain`, (S,)) is at least
-        `lookalike_score`: {type_score, colour_de, centroid} — the verifier's second look for a rival the
-        phrase's description missed (a cup much smaller than the other)."""
+        `lookalike_score`: {type_score, colour_de, points, centroid, segments} — the verifier's second look
+        for a rival the phrase's description missed (a cup much smaller than the other), and the
+        relational phrase's candidates the description missed."""
         if plain is None or not cands:
             return []
         segs, _, _, _, same = scene

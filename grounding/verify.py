@@ -1,9 +1,17 @@
 """The grounding verifier: is a grounded region what the phrase names? A verdict with a reason.
 
-  not_found         the grounder found nothing the phrase names (GroundingError), or its best
-                    candidate scores below the grounder's acceptance (`info["accept"]`)
+  not_found         the grounder found nothing the phrase names (GroundingError), its best
+                    candidate scores below the grounder's acceptance (`info["accept"]`), or the best
+                    candidate does not look like the phrase's type: its `type_score` (the grounder's
+                    score for "the <type>" alone, where it reports one) is below `min_type_score` —
+                    "the green bottle" answered by a green mug
   ambiguous         a second candidate object also scores at or above the acceptance and at least
-                    `rival_share` of the best: the phrase fits two objects (both scores and
+                    `rival_share` of the best, and passes the type check too: the phrase fits two objects
+                    (both scores and centroids are in the verdict); or a lookalike the grounder reports
+                    (`info["lookalikes"]`: an object outside the candidates whose "the <type>" score is
+                    at least `lookalike_type_score`) whose colour is as near the phrase's colour as the
+                    best candidate's, within `lookalike_colour_de` (ΔE) — two cups of one colour, one
+                    of them much smaller than the description led the grounder to expect (both scores and
                     centroids are in the verdict)
   part_recovered    the part was not found, the region is the whole object — the one recovery
                     (the verdict passes, and says so)
@@ -48,6 +56,9 @@ class VerifyConfig:
     slack_m: float = 0.04
     default_accept: float = 0.5
     rival_share: float = 0.8
+    min_type_score: float = 0.1
+    lookalike_type_score: float = 0.3
+    lookalike_colour_de: float = 5.0
 
     def __post_init__(self) -> None:
         if self.size_ratio < 1:
@@ -56,6 +67,10 @@ class VerifyConfig:
             raise ValueError(f"`slack_m` must be >= 0, got {self.slack_m}")
         if not 0 < self.rival_share <= 1:
             raise ValueError(f"`rival_share` must be in (0, 1], got {self.rival_share}")
+        if not 0 <= self.min_type_score < 1:
+            raise ValueError(f"`min_type_score` must be in [0, 1), got {self.min_type_score}")
+        if not 0 < self.lookalike_type_score <= 1:
+            raise ValueError(f"`lookalike_type_score` must be in (0, 1], got {self.lookalike_type_score}")
 
 
 def type_extent(type_: str) -> tuple[float, float]:
@@ -85,9 +100,22 @@ def verify(region: Region, type_: str | None = None, part: str | None = None,
     cents = [list(c.get("centroid", [])) for c in cands]
     if cands and scores[0] < accept:
         return Verdict(False, "not_found", f"best candidate scores {scores[0]:.2f} < {accept:.2f}", scores, cents)
-    if len(cands) >= 2 and scores[1] >= accept and scores[1] >= cfg.rival_share * scores[0]:
-        where = "; ".join(f"{s:.2f} at ({', '.join(f'{x:.2f}' for x in c[:2])})" for s, c in zip(scores[:2], cents[:2]))
+    looks = [c.get("type_score") is None or float(c["type_score"]) >= cfg.min_type_score for c in cands]
+    if cands and not looks[0]:
+        return Verdict(False, "not_found", f"the best candidate does not look like the phrase's type "
+                       f"(type score {float(cands[0]['type_score']):.2f} < {cfg.min_type_score:.2f})", scores, cents)
+    rivals = [i for i in range(1, len(cands)) if looks[i] and scores[i] >= accept
+              and scores[i] >= cfg.rival_share * scores[0]]
+    if rivals:
+        pair = [0, rivals[0]]
+        where = "; ".join(f"{scores[i]:.2f} at ({', '.join(f'{x:.2f}' for x in cents[i][:2])})" for i in pair)
         return Verdict(False, "ambiguous", f"two objects fit the phrase: {where}", scores, cents)
+    look = _lookalike(region, cfg)
+    if cands and look is not None:
+        return Verdict(False, "ambiguous", f"another object looks like the phrase too: {scores[0]:.2f} at "
+                       f"({', '.join(f'{x:.2f}' for x in cents[0][:2])}); a lookalike (type score "
+                       f"{look['type_score']:.2f}) at ({', '.join(f'{x:.2f}' for x in look['centroid'][:2])})",
+                       scores, cents + [list(look["centroid"])])
     if type_ is not None and type_ in TYPE_SIZES and not (part and not region.recovered) and len(region.points):
         h_max, r_max = type_extent(type_)
         p = region.points
@@ -100,6 +128,18 @@ def verify(region: Region, type_: str | None = None, part: str | None = None,
     if part and region.recovered:
         return Verdict(True, "part_recovered", f"`{part}` not found; the whole object instead", scores, cents)
     return Verdict(True, "ok", "", scores, cents)
+
+
+def _lookalike(region: Region, cfg: VerifyConfig) -> dict[str, Any] | None:
+    """The first lookalike (see the module docstring) that makes the phrase ambiguous, or None."""
+    cands = region.info.get("candidates") or []
+    best_de = cands[0].get("colour_de") if cands else None
+    for look in region.info.get("lookalikes") or []:
+        if float(look["type_score"]) < cfg.lookalike_type_score:
+            continue
+        if best_de is None or look.get("colour_de") is None or look["colour_de"] <= best_de + cfg.lookalike_colour_de:
+            return look
+    return None
 
 
 def ground_verified(grounder: Grounder, obs: Observation, object_id: str, text: str, part: str | None = None,

@@ -62,6 +62,7 @@ def test_bad_input_exits_2_naming_the_file(tmp_path, capsys):
 def test_the_readme_table_matches_its_results_json():
     assert rt.main(["--check"]) == 0, "README.md's results table is stale: run python scripts/results_table.py"
     assert rt.main(["--check", "--readme", str(ROOT / "docs" / "runtime.md")]) == 0, "docs/runtime.md's table is stale"
+    assert rt.main(["--check", "--block", "generated"]) == 0, "README.md's generated-scenes table is stale"
 
 
 GENERATED = {"benchmark": "generated", "seeds": 1, "generator": {"split": "test", "seed": 5, "count": 2, "multi_count": 1},

@@ -80,7 +80,11 @@ def column_title(options: dict[str, Any]) -> str:
     else:
         name, sep, opts = o["flow"].partition(":")
         title = f"flow `{Path(name).name}{sep}{opts}`"  # a checkpoint path: its file name
-    extras = [f"`--param {p}`" for p in o["param"].split(",") if p]
+    params = [p for p in o["param"].split(",") if p]
+    if len(params) > 2 and all(p.endswith("=flow") for p in params):  # the flow alone: every aim off
+        extras = [f"every aim off ({len(params)} × `--param OP.NAME=flow`)"]
+    else:
+        extras = [f"`--param {p}`" for p in params]
     extras += [f"`--{k} {o[k]}`" for k in ("grounder", "embodiment") if o[k] != DEFAULTS[k]]
     if o == DEFAULTS:
         extras.append("the default")

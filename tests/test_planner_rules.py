@@ -69,3 +69,16 @@ def test_names_and_default():
 def test_api_import_is_light():
     code = "import sys, agent.api; assert 'torch' not in sys.modules and 'transformers' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_an_id_that_is_also_a_type_word_defers_to_the_colour():
+    """"the red mug" where `mug` is the pink one and `mug_2` the red one names `mug_2`, not a refusal."""
+    from bridgeact.spec import ObjectSpec
+
+    objs = [ObjectSpec("mug", "mug", (0.5, 0.0, 0.0), (0.95, 0.5, 0.7), "pink"),
+            ObjectSpec("mug_2", "mug", (0.6, 0.2, 0.0), (0.79, 0.26, 0.12), "red"),
+            ObjectSpec("plate", "plate", (0.4, -0.2, 0.0), (0.5, 0.5, 0.5), "gray")]
+    steps = plan_instruction("put the red mug on the gray plate", objs, "rules")
+    assert [(s.op, s.target, s.tool) for s in steps] == [("grasp", "mug_2", None), ("place", "plate", "mug_2")]
+    with pytest.raises(PlanRefusal, match="green mug"):
+        plan_instruction("put the green mug on the plate", objs, "rules")

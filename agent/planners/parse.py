@@ -174,11 +174,14 @@ def find_mentions(tokens: list[str], skip: set[int], objects: Sequence[ObjectSpe
         if t in ids:
             colors = _colors_before(tokens, i)
             obj = next(o for o in objects if o.id == t)
-            if colors and (obj.color_name or "").lower() not in colors:
+            if not colors or (obj.color_name or "").lower() in colors:
+                out.append(Mention(i, t, t, hint))
+                continue
+            if not any(o.type == obj.type and (o.color_name or "").lower() in colors for o in objects):
                 text = " ".join(colors + [t])
                 raise PlanRefusal(f"the scene has no {text} (`{t}` is {obj.color_name}).")
-            out.append(Mention(i, t, t, hint))
-            continue
+            # another object of the id's type has the colour ("the red mug" where `mug` is the pink one and
+            # `mug_2` the red): resolved by type and colour among all objects, below
         if t in L.PRONOUNS:
             nxt = tokens[i + 1] if i + 1 < len(tokens) else None
             if t in ("that", "this") and nxt is not None and (nxt in L.NOUNS or nxt in L.COLORS

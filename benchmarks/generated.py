@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import datetime as dt
 import json
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -40,6 +39,7 @@ def _flow_alone() -> str:
 
     return ",".join(f"{op}.{p.name}=flow" for op, ps in AFFORDANCES.items() for p in ps
                     if p.choices and "flow" in p.choices)
+
 
 COLUMNS = {"default": {}, "flow_alone": {"param": None}, "keypoint": {"flow": "keypoint"},
            "scripted": {"policy": "scripted"}, "oracle": {"grounder": "oracle"}}
@@ -59,19 +59,19 @@ def group_of(name: str) -> str:
     return name.rsplit("_", 3)[0]
 
 
-def _plan_all(scns: list, planner: str | None) -> tuple[list, dict[str, str]]:
-    """(the scenes the planner could plan, {scene name: why it could not})."""
+def _plan_all(scns: list, planner: str | None) -> tuple[dict[str, list], dict[str, str]]:
+    """({scene name: its steps} for the scenes the planner could plan, {scene name: why it could not}).
+    Each scene is planned once here; the columns run these steps."""
     from bridgeact.runtime.cli import BadInput
     from bridgeact.runtime.cli_commands import resolve_steps
 
-    ok, refused = [], {}
+    plans, refused = {}, {}
     for scn in scns:
         try:
-            resolve_steps(scn, planner)
-            ok.append(scn)
+            plans[scn.name] = resolve_steps(scn, planner)
         except BadInput as e:
             refused[scn.name] = f"planner: {e}"
-    return ok, refused
+    return plans, refused
 
 
 def summarise(reports: list[dict[str, Any]], refused: dict[str, str], seeds: int) -> dict[str, Any]:
@@ -113,23 +113,11 @@ def format_table(table: dict[str, Any]) -> str:
     return "\n".join(rows)
 
 
-def _commit() -> str:
-    try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True,
-                              check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
 def _flow_alone_ops() -> frozenset[str]:
     return frozenset(k.split(".")[0] for k in _flow_alone().split(","))
 
 
-def _ops_of(scn, resolve) -> set[str]:
-    return {st.op for st in resolve(scn, None)}
-
-
-def _previous(path: Path, scene_dir: Path) -> dict[tuple, dict[str, Any]]:
+def _previous(path: Path) -> dict[tuple, dict[str, Any]]:
     """The finished runs of an earlier results file of this benchmark, by regress's run key."""
     from bridgeact.runtime.regress import run_key
 
@@ -142,16 +130,21 @@ def _previous(path: Path, scene_dir: Path) -> dict[tuple, dict[str, Any]]:
     return done
 
 
-def run_columns(planned: list, seeds: int, jobs: int, previous: dict | None, resolve) -> tuple[list, bool]:
+def run_columns(planned: list, plans: dict[str, list], seeds: int, jobs: int,
+                previous: dict | None) -> tuple[list, bool]:
     """→ (one report per column, interrupted). The flow-alone column differs from the default only in the
     parameters of `_flow_alone_ops()`: a scene whose plan has none of them is the default's run (the same
     configuration to the letter, so the same result), reported in both and marked `shared`."""
     from bridgeact.runtime.regress import compare
 
+    def resolve(scn, planner):  # the steps `_plan_all` planned (regress's resolver signature)
+        return plans[scn.name]
+
     cfgs = _configs()
     names = list(COLUMNS)
     fa = names.index("flow_alone")
-    own = [scn for scn in planned if _ops_of(scn, resolve) & _flow_alone_ops()]
+    alone_ops = _flow_alone_ops()
+    own = [scn for scn in planned if {st.op for st in plans[scn.name]} & alone_ops]
     rest = [c for i, c in enumerate(cfgs) if i != fa]
     reports = compare(planned, seeds, jobs, rest, None, resolve, previous=previous)
     interrupted = any(r.get("interrupted") for r in reports)
@@ -187,24 +180,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     from bridgeact.runtime.generate.cli import main as generate
     from bridgeact.runtime.regress import collect
     from bridgeact.runtime.scenario import load_scenario
-    from bridgeact.runtime.cli_commands import resolve_steps
+    from bridgeact.runtime.provenance import git_commit
 
     tmp = None if a.scenes else tempfile.TemporaryDirectory(prefix="bridgeact_generated_")
     out = Path(a.scenes or tmp.name)
-    common = ["--count", "--seed", str(a.seed), "--split", a.split, "--out", str(out), "--quiet"]
-    rc = generate(["--ops", a.ops, *common[:1], str(a.count), *common[1:]])
+    def gen(ops: str, count: int) -> int:
+        return generate(["--ops", ops, "--count", str(count), "--seed", str(a.seed), "--split", a.split,
+                         "--out", str(out), "--quiet"])
+
+    rc = gen(a.ops, a.count)
     if rc == 0 and a.multi_count > 0:
-        rc = generate(["--ops", "multi", *common[:1], str(a.multi_count), *common[1:]])
+        rc = gen("multi", a.multi_count)
     if rc:
         return rc
     date = dt.date.today().isoformat()
     path = Path(a.json) if a.json else ROOT / "benchmarks" / "results" / f"generated_{a.split}_{date}.json"
-    previous = _previous(path, out) if a.resume and path.exists() else None
+    previous = _previous(path) if a.resume and path.exists() else None
     scns = [load_scenario(p) for p in collect([str(out)])]
-    planned, refused = _plan_all(scns, None)
-    reports, interrupted = run_columns(planned, a.seeds, a.jobs, previous, resolve_steps)
+    plans, refused = _plan_all(scns, None)
+    planned = [scn for scn in scns if scn.name in plans]
+    reports, interrupted = run_columns(planned, plans, a.seeds, a.jobs, previous)
     table = summarise(reports, refused, a.seeds)
-    doc = {"benchmark": "generated", "date": date, "code": _commit(), "command": " ".join(sys.argv),
+    doc = {"benchmark": "generated", "date": date, "code": git_commit()[0] or "unknown",
+           "command": " ".join(sys.argv),
            "generator": {"split": a.split, "seed": a.seed, "ops": a.ops, "count": a.count,
                          "multi_count": a.multi_count},
            "seeds": a.seeds, "columns": {c: cfg for c, cfg in zip(COLUMNS, _configs())}, "table": table,

@@ -25,7 +25,6 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
-BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"  # the default block (--block results)
 DEFAULTS = {"policy": "affordance", "grounder": "rgbd", "flow": "diffusion", "embodiment": "franka", "param": ""}
 SOURCE_RE = re.compile(r"^Source: `([^`]+)`", re.M)
 
@@ -38,6 +37,9 @@ def markers(block: str) -> tuple[str, str]:
     if not re.fullmatch(r"[a-z][a-z0-9-]*", block):
         raise BadInput(f"--block: `{block}` must be lower-case letters, digits and dashes, e.g. --block generated")
     return f"<!-- {block}:begin -->", f"<!-- {block}:end -->"
+
+
+BEGIN, END = markers("results")  # the default block (--block results)
 
 
 GENERATED_COLUMNS = {"default": "default", "flow_alone": "learned flow alone", "keypoint": "keypoint flow (baseline)",

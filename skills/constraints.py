@@ -61,7 +61,7 @@ def slide_in_plane(waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarr
 
 
 @dataclass(frozen=True)
-class SlideAlong:
+class PushAlong:
     """A push along a commanded horizontal direction (`read_u()` → (3,) world, or None: slide in the
     plane as the flow moves): each T_world_ee keeps T0's height and orientation and moves from T0 along
     it by as far as the flow's waypoint moved horizontally (the flow decides how far and when; the step's

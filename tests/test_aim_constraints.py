@@ -83,17 +83,17 @@ def test_blade_through_target_comes_onto_a_far_fruit_from_above_it():
 
 
 def test_slide_along_moves_the_hand_the_steps_way_by_the_flows_travel():
-    from bridgeact.skills.constraints import SlideAlong, slide_in_plane
+    from bridgeact.skills.constraints import PushAlong, slide_in_plane
 
     T0 = frame([0.6, 0.1, 0.03], [0, 0, -1.0], [1.0, 0, 0])
     W = [T0.copy() for _ in range(3)]
     for k, V in enumerate(W):
         V[:3, 3] += [0.03 * (k + 1), 0.0, 0.02 * k]  # the flow pushes away from the robot and lifts
-    out = SlideAlong(lambda: np.array([0.0, -1.0, 0.0]))(W, T0)  # the step asks: right
+    out = PushAlong(lambda: np.array([0.0, -1.0, 0.0]))(W, T0)  # the step asks: right
     for k, V in enumerate(out):
         assert np.allclose(V[:3, 3], T0[:3, 3] + [0.0, -0.03 * (k + 1), 0.0])
         assert np.allclose(V[:3, :3], T0[:3, :3])
-    flat = SlideAlong(lambda: None)(W, T0)  # no direction: the slide in the plane
+    flat = PushAlong(lambda: None)(W, T0)  # no direction: the slide in the plane
     assert all(np.allclose(a, b) for a, b in zip(flat, slide_in_plane(W, T0)))
 
 

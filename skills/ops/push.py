@@ -7,7 +7,7 @@ import numpy as np
 from bridgeact.geometry.shapes import push_contact, push_direction
 from bridgeact.grounding.base import GroundingError
 from bridgeact.skills.behaviours import observe_region
-from bridgeact.skills.constraints import Constraint, SlideAlong, slide_in_plane
+from bridgeact.skills.constraints import Constraint, PushAlong, slide_in_plane
 from bridgeact.skills.context import SkillContext
 from bridgeact.skills.grasp import grasp_pose
 from bridgeact.skills.plugin import FlowOp, PostCondition
@@ -45,7 +45,7 @@ class Push(FlowOp):
 
         def direction() -> np.ndarray | None:  # the target's centroid at the step's start fixes toward/away
             return None if state.target0 is None else push_direction(self.value(step, "direction"), state.target0)
-        return SlideAlong(direction)
+        return PushAlong(direction)
 
     def post_condition(self, ctx: SkillContext, state: StepState, step: Step) -> PostCondition:
         dist = float(self.value(step, "distance_m"))

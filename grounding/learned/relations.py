@@ -24,7 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-RELATIONS = ("left", "right", "front", "back", "nearest", "farthest", "bigger", "smaller", "next_to")
+from bridgeact.grounding.learned.phrases import RELATIONS  # the relation kinds the phrase generator writes
+
 
 # Phrase endings that carry a relation, longest first within each relation.
 _SUFFIXES: tuple[tuple[str, str], ...] = (

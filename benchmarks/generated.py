@@ -13,6 +13,9 @@ Columns (runtime/regress.py's configurations over the same scenes and seeds):
   keypoint    flow=keypoint (the straight-line keypoint baseline)
   scripted    policy=scripted (the privileged demonstrator)
   oracle      the default with grounder=oracle (simulator segmentation)
+  learned     the default with grounder=learned (the text-conditioned grounder, grounding/learned/)
+
+`--columns a,b,...` runs a subset (default: all six); `flow_alone` needs `default` beside it.
 
 Scenes with an instruction only (multi) are planned once by the default planner; a plan the planner
 refuses counts as a failure of every column ("planner: ..."). The results go to
@@ -42,16 +45,28 @@ def _flow_alone() -> str:
 
 
 COLUMNS = {"default": {}, "flow_alone": {"param": None}, "keypoint": {"flow": "keypoint"},
-           "scripted": {"policy": "scripted"}, "oracle": {"grounder": "oracle"}}
+           "scripted": {"policy": "scripted"}, "oracle": {"grounder": "oracle"}, "learned": {"grounder": "learned"}}
 
 
-def _configs() -> list[dict[str, str]]:
+def parse_columns(text: str) -> list[str]:
+    """`default,oracle` → those columns in COLUMNS order; `all` → every one."""
+    if text == "all":
+        return list(COLUMNS)
+    want = [c.strip() for c in text.split(",") if c.strip()]
+    bad = [c for c in want if c not in COLUMNS]
+    if bad or not want:
+        raise ValueError(f"--columns: `{','.join(bad) or text}` is not a column; choose from {', '.join(COLUMNS)}")
+    if "flow_alone" in want and "default" not in want:
+        raise ValueError("--columns: `flow_alone` shares the default's runs of press scenes: add `default`")
+    return [c for c in COLUMNS if c in want]
+
+
+def _configs(names: Sequence[str] = tuple(COLUMNS)) -> list[dict[str, str]]:
     from bridgeact.spec import RUN_DEFAULTS
 
     base = {"policy": RUN_DEFAULTS["policy"], "grounder": RUN_DEFAULTS["grounder"], "flow": RUN_DEFAULTS["flow"],
             "embodiment": RUN_DEFAULTS["embodiment"], "param": ""}
-    return [{**base, **{k: (v if v is not None else _flow_alone()) for k, v in over.items()}}
-            for over in COLUMNS.values()]
+    return [{**base, **{k: (v if v is not None else _flow_alone()) for k, v in COLUMNS[n].items()}} for n in names]
 
 
 def group_of(name: str) -> str:
@@ -74,10 +89,11 @@ def _plan_all(scns: list, planner: str | None) -> tuple[dict[str, list], dict[st
     return plans, refused
 
 
-def summarise(reports: list[dict[str, Any]], refused: dict[str, str], seeds: int) -> dict[str, Any]:
+def summarise(reports: list[dict[str, Any]], refused: dict[str, str], seeds: int,
+              names: Sequence[str] = tuple(COLUMNS)) -> dict[str, Any]:
     """Per group and column: success, runs, failure reasons (counted)."""
     table: dict[str, dict[str, dict[str, Any]]] = {}
-    for col, rep in zip(COLUMNS, reports):
+    for col, rep in zip(names, reports):
         for r in rep["results"]:
             cell = table.setdefault(group_of(r["scenario"]), {}).setdefault(col, {"success": 0, "runs": 0,
                                                                                  "failures": {}})
@@ -95,19 +111,20 @@ def summarise(reports: list[dict[str, Any]], refused: dict[str, str], seeds: int
 
 def format_table(table: dict[str, Any]) -> str:
     w = 12
-    rows = [f"{'op':<10}" + "".join(f"{c:>{w}}" for c in COLUMNS), "-" * (10 + w * len(COLUMNS))]
-    tot = {c: [0, 0] for c in COLUMNS}
+    cols = [c for c in COLUMNS if any(c in row for row in table.values())]
+    rows = [f"{'op':<10}" + "".join(f"{c:>{w}}" for c in cols), "-" * (10 + w * len(cols))]
+    tot = {c: [0, 0] for c in cols}
     for g in sorted(table, key=lambda g: (g == "multi", g)):
         cells = []
-        for c in COLUMNS:
+        for c in cols:
             s = table[g].get(c, {"success": 0, "runs": 0})
             tot[c][0] += s["success"]
             tot[c][1] += s["runs"]
             cells.append(f"{s['success']}/{s['runs']}")
         rows.append(f"{g:<10}" + "".join(f"{x:>{w}}" for x in cells))
-    rows += ["-" * (10 + w * len(COLUMNS)), f"{'total':<10}" + "".join(f"{f'{a}/{b}':>{w}}" for a, b in tot.values())]
+    rows += ["-" * (10 + w * len(cols)), f"{'total':<10}" + "".join(f"{f'{a}/{b}':>{w}}" for a, b in tot.values())]
     for g in sorted(table):
-        for c in COLUMNS:
+        for c in cols:
             for why, n in sorted(table[g].get(c, {}).get("failures", {}).items(), key=lambda x: -x[1]):
                 rows.append(f"  {g} [{c}] {n}x {why}")
     return "\n".join(rows)
@@ -131,7 +148,7 @@ def _previous(path: Path) -> dict[tuple, dict[str, Any]]:
 
 
 def run_columns(planned: list, plans: dict[str, list], seeds: int, jobs: int,
-                previous: dict | None) -> tuple[list, bool]:
+                previous: dict | None, names: Sequence[str] = tuple(COLUMNS)) -> tuple[list, bool]:
     """→ (one report per column, interrupted). The flow-alone column differs from the default only in the
     parameters of `_flow_alone_ops()`: a scene whose plan has none of them is the default's run (the same
     configuration to the letter, so the same result), reported in both and marked `shared`."""
@@ -140,8 +157,11 @@ def run_columns(planned: list, plans: dict[str, list], seeds: int, jobs: int,
     def resolve(scn, planner):  # the steps `_plan_all` planned (regress's resolver signature)
         return plans[scn.name]
 
-    cfgs = _configs()
-    names = list(COLUMNS)
+    names = list(names)
+    cfgs = _configs(names)
+    if "flow_alone" not in names:
+        reports = compare(planned, seeds, jobs, cfgs, None, resolve, previous=previous)
+        return reports, any(r.get("interrupted") for r in reports)
     fa = names.index("flow_alone")
     alone_ops = _flow_alone_ops()
     own = [scn for scn in planned if {st.op for st in plans[scn.name]} & alone_ops]
@@ -169,12 +189,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--ops", default="all", help="ops to generate (default all: the ten)")
     ap.add_argument("--seeds", type=int, default=1, help="run seeds per scene (default 1)")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--columns", default="all", help=f"columns to run: all (default) or a comma list of {', '.join(COLUMNS)}")
     ap.add_argument("--scenes", default=None, help="keep the generated scenes in this folder (default: a temp one)")
     ap.add_argument("--json", default=None,
                     help="results file (default benchmarks/results/generated_<split>_<date>.json)")
     ap.add_argument("--resume", action="store_true",
                     help="take the runs already in --json (needs --scenes: run keys name the scene files)")
     a = ap.parse_args(argv)
+    try:
+        names = parse_columns(a.columns)
+    except ValueError as e:
+        ap.error(str(e))
     if a.resume and not (a.json and a.scenes):
         ap.error("--resume needs --json (the file to continue) and --scenes (the same scene folder)")
     from bridgeact.runtime.generate.cli import main as generate
@@ -199,14 +224,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     scns = [load_scenario(p) for p in collect([str(out)])]
     plans, refused = _plan_all(scns, None)
     planned = [scn for scn in scns if scn.name in plans]
-    reports, interrupted = run_columns(planned, plans, a.seeds, a.jobs, previous)
-    table = summarise(reports, refused, a.seeds)
+    reports, interrupted = run_columns(planned, plans, a.seeds, a.jobs, previous, names)
+    table = summarise(reports, refused, a.seeds, names)
     doc = {"benchmark": "generated", "date": date, "code": git_commit()[0] or "unknown",
            "command": " ".join(sys.argv),
            "generator": {"split": a.split, "seed": a.seed, "ops": a.ops, "count": a.count,
                          "multi_count": a.multi_count},
-           "seeds": a.seeds, "columns": {c: cfg for c, cfg in zip(COLUMNS, _configs())}, "table": table,
-           "runs": {c: rep["results"] for c, rep in zip(COLUMNS, reports)}, "planner_refused": refused,
+           "seeds": a.seeds, "columns": {c: cfg for c, cfg in zip(names, _configs(names))}, "table": table,
+           "runs": {c: rep["results"] for c, rep in zip(names, reports)}, "planner_refused": refused,
            "interrupted": interrupted}
     path.parent.mkdir(parents=True, exist_ok=True)
     part = path.with_name(path.name + ".part")

@@ -43,7 +43,8 @@ BEGIN, END = markers("results")  # the default block (--block results)
 
 
 GENERATED_COLUMNS = {"default": "default", "flow_alone": "learned flow alone", "keypoint": "keypoint flow (baseline)",
-                     "scripted": "scripted demonstrator (privileged)", "oracle": "oracle grounder (privileged)"}
+                     "scripted": "scripted demonstrator (privileged)", "oracle": "oracle grounder (privileged)",
+                     "learned": "learned grounder"}
 
 
 def load_report(path: Path) -> dict[str, Any]:

@@ -287,7 +287,12 @@ def test_benchmark_table_per_op_and_column():
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
     assert bench.group_of("hang_on_test_s0_0003") == "hang_on" and bench.group_of("multi_train_s2_0010") == "multi"
-    assert len(bench._configs()) == len(bench.COLUMNS) == 5
+    assert len(bench._configs()) == len(bench.COLUMNS) == 6
+    assert bench._configs(["learned"])[0]["grounder"] == "learned"
+    assert bench.parse_columns("oracle,default") == ["default", "oracle"]
+    for bad in ("nope", "flow_alone", ""):
+        with pytest.raises(ValueError):
+            bench.parse_columns(bad)
     alone = bench._configs()[1]["param"].split(",")
     assert {"cut.aim=flow", "hang_on.aim=flow", "hang_on.heading=flow", "place.aim=flow", "push.aim=flow"} <= set(alone)
     assert all(p.endswith("=flow") for p in alone) and bench._configs()[0]["param"] == ""
@@ -302,3 +307,51 @@ def test_benchmark_table_per_op_and_column():
     assert table["multi"]["default"]["runs"] == 1 and table["multi"]["oracle"]["success"] == 0
     text = bench.format_table(table)
     assert "pour" in text and "1/2" in text and "planner: refused" in text
+    two = bench.summarise(reports[:2], {}, seeds=1, names=["default", "learned"])
+    assert set(two["pour"]) == {"default", "learned"} and "oracle" not in bench.format_table(two)
+
+
+def test_every_task_object_is_in_the_cameras_view(thousand):
+    """No generated scene names an object its camera cannot see (runtime/generate/view.py)."""
+    from bridgeact.runtime.generate import view
+
+    for group, scenes in thousand["scenes"].items():
+        for s in scenes[::5]:
+            scn = load_scenario(thousand["dir"] / s.file)
+            ids = view.task_ids(s.plan, [p.to_dict() for p in scn.success])
+            assert ids and view.out_of_view(scn, ids) is None, s.file
+
+
+def test_view_check_matches_the_rendered_image():
+    """The view check's pinhole model is the camera's: each object's rendered pixels lie inside its projected
+    box, and an object moved out of the frame is named."""
+    from bridgeact.runtime.generate import view
+    from bridgeact.runtime.world import World
+
+    scenes, checked = generate(["place", "open"], 2, 5, "train"), 0
+    for s in scenes:
+        scn = load_scenario_text(s.text, s.file)
+        w = World(scn, renderer="tiny")
+        try:
+            obs = w.observe()
+        finally:
+            w.close()
+        eye, H, W = np.asarray(scn.camera.position), scn.camera.height, scn.camera.width
+        R = view._look_at(eye, np.asarray(scn.camera.look_at, float))
+        f = (H / 2) / math.tan(math.radians(scn.camera.fov_deg) / 2)
+        for o in scn.objects:
+            if o.type in G.FURNITURE_TYPES and (o.joint or {}).get("start", 0.0) > 0.02:
+                continue  # an open door or drawer reaches out of the closed box
+            vals = [v for v, n in obs.labels.items() if n == o.id or n.startswith(o.id + "/")]
+            vv, uu = np.nonzero(np.isin(obs.seg, vals))
+            if len(uu) < 20:
+                continue
+            pc = (view.box_points(o) - eye) @ R
+            u, v = f * pc[:, 0] / pc[:, 2] + W / 2, f * pc[:, 1] / pc[:, 2] + H / 2
+            assert np.percentile(uu, 2) >= u.min() - 3 and np.percentile(uu, 98) <= u.max() + 3, (s.file, o.id)
+            assert np.percentile(vv, 2) >= v.min() - 3 and np.percentile(vv, 98) <= v.max() + 3, (s.file, o.id)
+            checked += 1
+        first = scn.objects[0]
+        first.position = (eye[0] + 0.3, eye[1], first.position[2])  # behind the camera
+        assert view.out_of_view(scn, [first.id]) is not None
+    assert checked >= 8, checked

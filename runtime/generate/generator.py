@@ -1,5 +1,6 @@
 """Generated scenes, op by op: draw a scene from its template, validate it with the scenario loader,
-check the arm can do it (runtime/generate/reach.py), draw again until it can.
+check the camera sees every object the task names (runtime/generate/view.py) and the arm can do it
+(runtime/generate/reach.py), draw again until both hold.
 
 Scene i of an op depends only on (seed, op, split, i) — its own numpy stream — so `--count 5`
 writes the same first five files as `--count 50`, and the same arguments write the same bytes. The
@@ -13,7 +14,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from bridgeact.runtime.generate import ranges, reach
+from bridgeact.runtime.generate import ranges, reach, view
 from bridgeact.runtime.generate.multi import multi
 from bridgeact.runtime.generate.scene import Draft
 from bridgeact.runtime.generate.templates import TEMPLATES
@@ -75,13 +76,13 @@ def _draw(group: str, rng: np.random.Generator, split: str, name: str, seed: int
     fn = GROUPS[group]
     for _ in range(MAX_DRAWS):
         d = fn(rng, split)
-        if d is not None:
-            break
-    else:
-        raise GenerateError(f"the `{group}` template found no layout in {MAX_DRAWS} draws")
-    doc = d.render(rng, name, f"Generated {group} scene ({split} split, seed {seed}, #{i}).")
-    scn = parse_scenario(_plain(doc), file=f"{name}.yaml")  # a template that writes a bad scene is a bug here
-    return doc, scn, d.steps
+        if d is None:
+            continue
+        doc = d.render(rng, name, f"Generated {group} scene ({split} split, seed {seed}, #{i}).")
+        scn = parse_scenario(_plain(doc), file=f"{name}.yaml")  # a template that writes a bad scene is a bug here
+        if view.out_of_view(scn, view.task_ids(d.steps, d.success)) is None:
+            return doc, scn, d.steps
+    raise GenerateError(f"the `{group}` template found no layout the camera sees in {MAX_DRAWS} draws")
 
 
 @dataclass(frozen=True)

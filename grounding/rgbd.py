@@ -78,6 +78,16 @@ def _prior(type_: str | None) -> tuple[float, float] | None:
     return float(h), float(r)
 
 
+SPLIT_SIZE = 1.3  # an object split into clusters is merged while the union is this share of its type's width
+
+
+def aspect_score(type_: str, h: float, r: float) -> float:
+    """How near a cluster's height-to-half-width ratio h / r is to the type's default one: exp(-2 |log|)
+    in (0, 1] (1: the same ratio, whatever the size; half or twice the ratio: 0.25)."""
+    h0, r0 = _prior(type_)
+    return float(np.exp(-2.0 * abs(np.log(max(h, 1e-3) / max(r, 1e-3) / (h0 / r0)))))
+
+
 def parse_prompt(text: str) -> tuple[str | None, str | None]:
     words = text.lower().replace("_", " ").split()
     color = next((w for w in words if w in NAMED_COLORS), None)
@@ -164,8 +174,8 @@ class RGBDGrounder(Grounder):
         if best is None:
             raise GroundingError(f"`{text}` is not visible in the camera frame")
         if want is not None:  # one object seen as several clusters (rim vs. wall): merge same-colour neighbours
-            best_sel = self._merge(pts, labels, cls, want, best, best_sel)
-        candidates = self._candidates(pts, best_sel, best_score, scored)
+            best_sel = self._merge(pts, labels, cls, want, best, best_sel, prior)
+        candidates = self._candidates(pts, best_sel, best_score, scored, height, type_)
         recovered = part is not None
         if part is not None and "handle" in part:
             # a handle bar on thin posts may be its own cluster (and another colour): attach small
@@ -196,9 +206,12 @@ class RGBDGrounder(Grounder):
                             **({"facing": facing} if part is not None and not recovered else {})})
 
     def _candidates(self, pts: np.ndarray, best_sel: np.ndarray, best_score: float,
-                    scored: list[tuple[float, int, np.ndarray]]) -> list[dict]:
+                    scored: list[tuple[float, int, np.ndarray]], height: np.ndarray,
+                    type_: str | None) -> list[dict]:
         """The chosen cluster and every other matching cluster standing apart from it (> 3 cm), with
-        scores relative to the best (1.0), best first — the verifier's view of rival objects."""
+        scores relative to the best (1.0), best first — the verifier's view of rival objects. With a type,
+        each rival carries a `type_score`: how near its height-to-width ratio is to the type's (1: the
+        same; a bowl's squat ratio as a cup scores ~0.1), so a squat bowl is no rival to "the cup"."""
         from scipy.spatial import cKDTree
 
         tree = cKDTree(pts[best_sel])
@@ -210,8 +223,12 @@ class RGBDGrounder(Grounder):
             d, _ = tree.query(pts[sel], k=1, distance_upper_bound=0.03)
             if np.isfinite(d).any():
                 continue
-            out.append({"score": round(score / best_score, 4), "points": int(sel.sum()),
-                        "centroid": [round(float(x), 4) for x in pts[sel].mean(0)]})
+            cand = {"score": round(score / best_score, 4), "points": int(sel.sum()),
+                    "centroid": [round(float(x), 4) for x in pts[sel].mean(0)]}
+            if type_ is not None:
+                cand["type_score"] = round(aspect_score(type_, float(height[sel].max()),
+                                                        0.5 * float(np.max(np.ptp(pts[sel][:, :2], axis=0)))), 4)
+            out.append(cand)
         return out[:4]
 
     def _handle(self, pts: np.ndarray, sel: np.ndarray, bin_m: float = 0.005,
@@ -252,17 +269,25 @@ class RGBDGrounder(Grounder):
         return handle, u  # the mask and the front's outward normal (3,), the way the handle faces
 
     def _merge(self, pts: np.ndarray, labels: np.ndarray, cls: np.ndarray, want: int, best: int,
-               sel: np.ndarray, gap_m: float = 0.02) -> np.ndarray:
+               sel: np.ndarray, prior: tuple[float, float] | None, gap_m: float = 0.02) -> np.ndarray:
+        """The best cluster with the same-colour clusters of the same object: within `gap_m` of it (rim vs.
+        wall), or — with a type — any whose union with it spans no more than a generously sized one of
+        that type (a bowl's or basket's near and far walls, the floor between them hidden)."""
         from scipy.spatial import cKDTree
 
+        wide = 2 * SPLIT_SIZE * prior[1] + 0.02 if prior is not None else 0.0  # m, the union's widest span
+        gap = max(gap_m, wide)
         tree = cKDTree(pts[sel])
         for c in range(labels.max() + 1):
             other = labels == c
             if c == best or other.sum() < self.min_points or np.mean(cls[other] == want) < 0.5:
                 continue
-            d, _ = tree.query(pts[other], k=1, distance_upper_bound=gap_m)
-            if np.isfinite(d).any():
-                sel = sel | (other & (cls == want))
+            d, _ = tree.query(pts[other], k=1, distance_upper_bound=gap)
+            if not np.isfinite(d).any():
+                continue
+            union = sel | (other & (cls == want))
+            if float(d.min()) <= gap_m or float(np.max(np.ptp(pts[union][:, :2], axis=0))) <= wide:
+                sel = union
         return sel
 
     def _grow(self, pts: np.ndarray, seed: np.ndarray, within: np.ndarray, rounds: int = 3) -> np.ndarray:

@@ -92,3 +92,43 @@ def test_support_plane_is_bit_identical():
     assert len(planes) == 1
     (plane,) = planes
     assert plane[2] > 0.99  # the table, normal up
+
+
+def _scene(objects: list[dict]):
+    from bridgeact.runtime.scenario import parse_scenario
+
+    return parse_scenario({"version": 1, "name": "split", "instruction": "x", "scene": {
+        "camera": {"position": [1.0539, 0.0179, 0.6503], "look_at": [0.5305, 0.0327, 0.0232]},
+        "light": {"direction": [-0.1457, -0.7571, 0.6369], "ambient": 0.578, "diffuse": 0.388},
+        "objects": objects}})
+
+
+def test_an_object_seen_as_separate_walls_is_one_region_and_a_squat_bowl_is_no_cup():
+    """A basket whose near and far walls are separate clusters (its floor hidden) is one region, not two
+    rivals; two same-colour cups stay two (ambiguous); a bowl is no rival to "the cup" (its shape)."""
+    from bridgeact.grounding.rgbd import aspect_score
+    from bridgeact.grounding.verify import verify
+
+    assert aspect_score("cup", 0.044, 0.058) < 0.1 < 0.9 < aspect_score("cup", 0.11, 0.04)
+    basket = {"id": "basket", "type": "basket", "color": [0.803, 0.627, 0.142], "position": [0.2967, -0.212, 0],
+              "yaw_deg": -166.66, "size": {"x": 0.1362, "y": 0.1091, "z": 0.0699, "wall": 0.006}}
+    cups = [{"id": f"cup{i}", "type": "cup", "color": "yellow", "position": [0.55, y, 0]} for i, y in enumerate((0.1, 0.2))]
+    bowl = {"id": "bowl", "type": "bowl", "color": "brown", "position": [0.62, -0.1, 0]}
+    cup = {"id": "cup", "type": "cup", "color": "black", "position": [0.5, 0.25, 0]}
+    w = World(_scene([basket, *cups]), renderer="tiny")
+    try:
+        obs = w.observe()
+        obs.seg, obs.labels = None, None
+        r = make_grounder("rgbd").ground(obs, "basket", "yellow basket")
+        assert verify(r, "basket").ok and np.linalg.norm(r.centroid[:2] - [0.2967, -0.212]) < 0.02
+        assert verify(make_grounder("rgbd").ground(obs, "cup0", "yellow cup"), "cup").reason == "ambiguous"
+    finally:
+        w.close()
+    w = World(_scene([bowl, cup]), renderer="tiny")
+    try:
+        obs = w.observe()
+        obs.seg, obs.labels = None, None
+        r = make_grounder("rgbd").ground(obs, "cup", "the cup")
+        assert verify(r, "cup").ok and np.linalg.norm(r.centroid[:2] - [0.5, 0.25]) < 0.03
+    finally:
+        w.close()

@@ -20,6 +20,7 @@ from typing import Callable, Iterator
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from bridgeact.geometry.articulation import LEAF_TILT_MIN_RAD
 from bridgeact.geometry.shapes import fit_circle
 from bridgeact.skills.poses import interpolate
 
@@ -211,13 +212,15 @@ def pregrasp(T: np.ndarray, dz: float = 0.12) -> np.ndarray:
 
 def sample_handle_grasps(handle_pts: np.ndarray, reachable: Callable[[np.ndarray], bool],
                          standoff_m: float = 0.0, facing: np.ndarray | None = None,
-                         along: Callable[[np.ndarray], float] | None = None) -> list[GraspCandidate]:
+                         along: Callable[[np.ndarray], float] | None = None,
+                         door_normal: np.ndarray | None = None) -> list[GraspCandidate]:
     """Front grasps on a handle bar (N, 3): approach horizontally into the door (against `facing`,
     the way the door's front faces as grounded — a door swung open faces sideways — else away
     from the robot), fingers closing across the bar (vertical for a horizontal bar, horizontal
-    for an upright one); a horizontal bar also from above. Best first: reachable, then scored by
-    the coming motion (`along`, e.g. a hinge's arc, in [0, 2]; else pulled toward / pushed away from
-    the robot)."""
+    for an upright one); a horizontal bar also from above — down along the door's leaf where
+    `door_normal` (3,, the leaf's outward normal as seen) tilts down (a bottom-hinged door part
+    open). Best first: reachable, then scored by the coming motion (`along`, e.g. a hinge's arc, in
+    [0, 2]; else pulled toward / pushed away from the robot)."""
     if len(handle_pts) < 5:
         return []
     c = handle_pts.mean(axis=0)
@@ -236,7 +239,7 @@ def sample_handle_grasps(handle_pts: np.ndarray, reachable: Callable[[np.ndarray
         return score
 
     out: list[GraspCandidate] = []
-    for cand in _handle_candidates(bar, u, standoff_m):
+    for cand in _handle_candidates(bar, u, standoff_m, door_normal):
         if reachable(cand.T_world_ee) and reachable(cand.pregrasp(0.1)):
             cand.score += motion_score(cand.T_world_ee)
             out.append(cand)
@@ -266,20 +269,35 @@ def handle_bar(handle_pts: np.ndarray, u: np.ndarray, depth_m: float = 0.02) -> 
     return bar, u
 
 
-def _handle_candidates(bar: np.ndarray, u: np.ndarray, standoff_m: float) -> Iterator[GraspCandidate]:
+def leaf_up(axis: np.ndarray, door_normal: np.ndarray | None) -> np.ndarray:
+    """Up along a door's leaf (3,, unit) across a horizontal bar `axis` (3,): world up, or square to
+    the bar within the leaf where `door_normal` (3,) tilts down by `LEAF_TILT_MIN_RAD` or more."""
+    z = np.array([0.0, 0.0, 1.0])
+    if door_normal is None or -float(door_normal[2]) < np.sin(LEAF_TILT_MIN_RAD):
+        return z
+    up = np.cross(axis, door_normal)
+    up /= max(float(np.linalg.norm(up)), 1e-9)
+    return up if up[2] > 0 else -up
+
+
+def _handle_candidates(bar: np.ndarray, u: np.ndarray, standoff_m: float,
+                       door_normal: np.ndarray | None = None) -> Iterator[GraspCandidate]:
     """Grasp poses on a handle bar (N, 3) whose door faces `u` (3,), in order: from above (a horizontal
-    bar, fingers straddling it front and back), then from the front at pitches 0–70° down."""
+    bar, fingers straddling it front and back; down along a tilted leaf, `leaf_up`), then from the
+    front at pitches 0–70° down."""
     centre = bar.mean(axis=0)
     axis = np.linalg.svd(bar - centre, full_matrices=False)[2][0]  # bar direction
     if abs(axis[2]) < 0.5:
-        y = np.cross(axis, [0.0, 0.0, 1.0])
-        y /= max(np.linalg.norm(y), 1e-6)
-        a = np.array([0.0, 0.0, -1.0])
-        T = np.eye(4)
-        T[:3, :3] = np.stack([np.cross(y, a), y, a], axis=1)
-        top = float(np.percentile(bar[:, 2], 90))
-        T[:3, 3] = [centre[0], centre[1], top]  # fingertips (11 mm past the TCP) about the bar's bottom face
-        yield GraspCandidate(T, 0.02, 1.2, 0.0, approach=a, open_m=HANDLE_OPEN_M)
+        up = leaf_up(axis, door_normal)
+        top = float(np.percentile(bar @ up, 90))
+        for sign in (1.0, -1.0):  # the hand either way round about its approach (the fingers are symmetric)
+            y = sign * np.cross(axis, up)
+            y /= max(np.linalg.norm(y), 1e-6)
+            a = -up
+            T = np.eye(4)
+            T[:3, :3] = np.stack([np.cross(y, a), y, a], axis=1)
+            T[:3, 3] = centre + up * (top - float(centre @ up))  # fingertips (11 mm past the TCP) about the bar's far face
+            yield GraspCandidate(T, 0.02, 1.2 - (0.05 if sign < 0 else 0.0), 0.0, approach=a, open_m=HANDLE_OPEN_M)
     for pitch_deg in (0.0, 25.0, 45.0, 60.0, 70.0):  # horizontal, then tilted down: easier wrists for low handles
         p = np.radians(pitch_deg)
         a = -u * np.cos(p) + np.array([0.0, 0.0, -np.sin(p)])  # approach: away from the robot, into the handle

@@ -10,10 +10,12 @@ because the hand came up empty.
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from py_trees.common import Status
 
-from bridgeact.geometry.articulation import PRISMATIC_WORDS
+from bridgeact.geometry.articulation import PRISMATIC_WORDS, leaf_bar
 from bridgeact.grounding.base import GroundingError, Region
 from bridgeact.skills.approach import approach_legs, phase_limit_s, scene_cloud, scene_top
 from bridgeact.skills.behaviours import StepBehaviour
@@ -22,6 +24,7 @@ from bridgeact.skills.grasp import GraspConfig, sample_grasps, sample_handle_gra
 from bridgeact.skills.registry import OPS
 from bridgeact.skills.state import StepState
 from bridgeact.spec import Step
+from bridgeact.spec.catalogue import TYPE_SIZES
 
 
 def _obstacles(ctx: SkillContext, obs, exclude: str) -> np.ndarray:
@@ -52,6 +55,11 @@ class PlanGrasp(StepBehaviour):
         cands = None
         if plugin is not None and purpose.tool == self.object_id:  # the tool of the later op: its grasp
             cands = plugin.tool_grasps(self.ctx, obs, region.points, purpose)
+        leaf = None
+        if cands is None:
+            found = self._leaf_bar(plugin, region, obs)
+            if found is not None:
+                region, leaf = found
         if cands is not None:
             pass
         elif (region.part is not None and "handle" in region.part) or self._handle_wanted(plugin):
@@ -59,7 +67,7 @@ class PlanGrasp(StepBehaviour):
             # is the front-most of it): grasp it from the front
             score = plugin.handle_grasp_score(self.ctx, purpose, region, obs) if plugin is not None else None
             cands = sample_handle_grasps(region.points, self.ctx.robot.reachable,
-                                         facing=region.info.get("facing"), along=score)
+                                         facing=region.info.get("facing"), along=score, door_normal=leaf)
         else:
             obstacles = _obstacles(self.ctx, obs, self.object_id)
             cands = sample_grasps(region.points, obstacles, self.ctx.robot.reachable, GraspConfig())
@@ -73,6 +81,27 @@ class PlanGrasp(StepBehaviour):
         self.feedback_message = f"{len(cands)} candidates, best width {cands[0].width_m * 100:.1f} cm"
         return Status.SUCCESS
 
+
+    def _leaf_bar(self, plugin, region: Region, obs) -> tuple[Region, np.ndarray] | None:
+        """The later op grasps its target by the handle and the object's front is a door leaf tilted
+        down (a bottom-hinged door part open, its bar hidden under the leaf: `leaf_bar`): the bar as a
+        region of points along it (N, 3) and the leaf's outward normal (3,); else None."""
+        if plugin is None or self.purpose.target != self.object_id or plugin.spec.region != "handle":
+            return None
+        pts = region.points
+        if region.part is not None:  # a grounded handle: the leaf is in the whole object
+            try:
+                pts = self.ctx.grounder.ground(obs, self.object_id, self.ctx.text(self.object_id)).points
+            except GroundingError:
+                return None
+        width = TYPE_SIZES.get(self.ctx.objects[self.object_id].type, {}).get("y", 0.4)
+        seen = leaf_bar(pts, obs.T_world_cam[:3, 3], width)
+        if seen is None:
+            return None
+        centre, axis, normal = seen
+        bar = centre + np.outer(np.linspace(-0.06, 0.06, 25), axis)  # (25, 3)
+        facing = np.array([normal[0], normal[1], 0.0])
+        return replace(region, part="handle", points=bar, recovered=False, info={**region.info, "facing": facing}), normal
 
     def _handle_wanted(self, plugin) -> bool:
         """The later op grasps its target, a drawer, by the handle: a recovered region is the whole

@@ -56,3 +56,30 @@ def test_arc_keeps_radius_and_opens_outward():
     T = np.eye(4)
     T[:3, 3] = handle
     np.testing.assert_allclose(turned_pose(T, h, np.radians(40), True)[:3, 3], pos[-1], atol=1e-9)
+
+
+def _open_oven(open_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Oven facing the robot (−x): carcass top (z = 0.3) and right side seen, its 0.4 m wide leaf
+    hinged at (0.6, ·, 0.03) along y and swung open by open_rad (its top toward the robot, its face
+    tilted down), the bar under the leaf not seen. → (points, true bar centre, true leaf normal)."""
+    c, s = np.cos(open_rad), np.sin(open_rad)
+    up = np.array([-s, 0.0, c])  # along the leaf, hinge → top edge
+    n = np.array([-c, 0.0, -s])  # the leaf's outward normal
+    hinge = np.array([0.6, -0.2, 0.03])
+    leaf = _grid(np.array([0, 1.0, 0]), up, hinge - 0.02 * n, 0.4, 0.26, 0.005)  # its inner face, seen from above
+    top = _grid(np.array([1.0, 0, 0]), np.array([0, 1.0, 0]), np.array([0.62, -0.2, 0.3]), 0.28, 0.4)
+    side = _grid(np.array([1.0, 0, 0]), np.array([0, 0, 1.0]), np.array([0.62, -0.2, 0.01]), 0.28, 0.28)
+    bar = hinge + np.array([0, 0.2, 0]) + up * (0.26 - 0.035) + n * 0.055
+    return np.concatenate([leaf, top, side]), bar, n
+
+
+def test_tilted_leaf_gives_the_bar_and_the_bottom_hinge():
+    from bridgeact.geometry.articulation import leaf_bar, tilted_leaf
+
+    for deg in (20.0, 35.0):
+        pts, bar, n = _open_oven(np.radians(deg))
+        centre, axis, normal = leaf_bar(pts, np.array([0.2, -0.8, 0.6]), 0.4)
+        assert np.linalg.norm(centre - bar) < 0.03 and abs(axis[1]) > 0.99 and normal @ n > 0.99
+        h, angle = door_state(pts, bar)
+        assert h.kind == "bottom" and abs(h.point[2] - 0.03) < 0.02 and abs(np.degrees(angle) - deg) < 3
+    assert tilted_leaf(_cabinet(0.0)[0]) is None  # an upright front is no tilted leaf

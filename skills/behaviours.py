@@ -98,8 +98,11 @@ class Ground(StepBehaviour):
         region, verdict = ground_verified(self.ctx.grounder, obs, self.object_id, text, self.part,
                                           self.ctx.objects[self.object_id].type)
         model = self.get("/held_model")
-        if region is not None and model is not None and model[0] == self.object_id == self.get("/held"):
-            verdict.ok = True  # in the hand: the hand's model of it is what the skills use
+        if model is not None and model[0] == self.object_id == self.get("/held"):
+            verdict.ok = True  # in the hand: the hand's model of it is what the skills use (the hand hides it)
+            if region is None:
+                pts = held_model_points(model, self.object_id, self.ctx.robot.tcp())
+                region = Region(self.object_id, None, pts, np.zeros_like(pts), np.zeros(obs.depth.shape, bool))
         if not verdict.ok:
             remembered = self.ctx.memory.get((self.object_id, self.part))
             if verdict.reason == "not_found" and remembered is not None and self.get("/held") != self.object_id:

@@ -15,7 +15,7 @@ from dataclasses import replace
 import numpy as np
 from py_trees.common import Status
 
-from bridgeact.geometry.articulation import PRISMATIC_WORDS, leaf_bar
+from bridgeact.geometry.articulation import PRISMATIC_WORDS, is_hinged, leaf_bar
 from bridgeact.grounding.base import GroundingError, Region
 from bridgeact.skills.approach import approach_legs, phase_limit_s, scene_cloud, scene_top
 from bridgeact.skills.behaviours import StepBehaviour
@@ -73,6 +73,8 @@ class PlanGrasp(StepBehaviour):
             cands = sample_grasps(region.points, obstacles, self.ctx.robot.reachable, GraspConfig())
             if not cands:  # too wide to span: pinch the rim of an open container
                 cands = sample_rim_grasps(region.points, obstacles, self.ctx.robot.reachable)
+            for c in cands:  # the held model: the object as grounded now (a held one is hidden by the hand)
+                c.object_points = region.points if c.object_points is None else c.object_points
         if not cands:
             return self.fail("no reachable, collision-free grasp on the target")
         self.state.grasps = cands
@@ -86,7 +88,8 @@ class PlanGrasp(StepBehaviour):
         """The later op grasps its target by the handle and the object's front is a door leaf tilted
         down (a bottom-hinged door part open, its bar hidden under the leaf: `leaf_bar`): the bar as a
         region of points along it (N, 3) and the leaf's outward normal (3,); else None."""
-        if plugin is None or self.purpose.target != self.object_id or plugin.spec.region != "handle":
+        if plugin is None or self.purpose.target != self.object_id or plugin.spec.region != "handle" \
+                or not is_hinged(self.ctx.text(self.object_id)):
             return None
         pts = region.points
         if region.part is not None:  # a grounded handle: the leaf is in the whole object
@@ -122,6 +125,9 @@ class ExecuteGrasp(StepBehaviour):
 
     PHASES = ("open", "lift", "above", "pregrasp", "approach", "close", "verify")
     V_LIN = 0.35  # m/s, the controller's TCP speed at speed 1 (runtime.control.Limits.v_lin)
+    # a phase past its time limit this close to its goal counts as reached (the fingers close about
+    # the grasp with centimetres to spare; the finger gap verifies it)
+    SETTLED_M = {"lift": 0.004, "above": 0.004, "pregrasp": 0.004, "approach": 0.01}
 
     def __init__(self, ctx: SkillContext, state: StepState, object_id: str) -> None:
         super().__init__("Execute grasp", ctx, state, writes=("/held", "/held_model"))
@@ -178,6 +184,10 @@ class ExecuteGrasp(StepBehaviour):
             moving = self.phase in ("lift", "above", "pregrasp", "approach", "retreat")
             if moving and not r.motion_done() and now - self.t_phase > self.limit_s:
                 err = float(np.linalg.norm(r.tcp()[:3, 3] - self.T_goal[:3, 3]))
+                near = self.SETTLED_M.get(self.phase, 0.0)
+                if err < near and _turn_rad(r.tcp(), self.T_goal) < np.radians(4.0):
+                    self._next_leg()  # there but still settling, or held a little short by the object: go on
+                    return Status.RUNNING
                 why = f"{self.phase} not reached in {self.limit_s:.1f} s (TCP {err * 100:.1f} cm off)"
                 self.ctx.event(self.step, why, "WARN")
                 r.hold()
@@ -208,6 +218,12 @@ class ExecuteGrasp(StepBehaviour):
             return self.fail(f"{self.phase}: {e}")
         self.feedback_message = self.phase
         return Status.RUNNING
+
+
+def _turn_rad(A: np.ndarray, B: np.ndarray) -> float:
+    """The rotation angle (rad) between two poses' orientations (T_world_ee)."""
+    c = (float(np.trace(A[:3, :3].T @ B[:3, :3])) - 1.0) / 2.0
+    return float(np.arccos(np.clip(c, -1.0, 1.0)))
 
 
 class GraspLost(StepBehaviour):

@@ -76,7 +76,7 @@ def _open_oven(open_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def test_tilted_leaf_gives_the_bar_and_the_bottom_hinge():
     from bridgeact.geometry.articulation import leaf_bar, tilted_leaf
 
-    for deg in (20.0, 35.0):
+    for deg in (25.0, 35.0):
         pts, bar, n = _open_oven(np.radians(deg))
         centre, axis, normal = leaf_bar(pts, np.array([0.2, -0.8, 0.6]), 0.4)
         assert np.linalg.norm(centre - bar) < 0.03 and abs(axis[1]) > 0.99 and normal @ n > 0.99

@@ -317,25 +317,27 @@ def push_keypoints(contact: np.ndarray, face_normal: np.ndarray, hinge: Hinge, s
 
 # --- a bottom-hinged door swung part open: its leaf tilts, the handle bar under its top edge --------
 
-LEAF_TILT_MIN_RAD = np.radians(8.0)  # a front tilted less than this below level is upright (closed, or side-hinged)
+LEAF_TILT_MIN_RAD = np.radians(15.0)  # a front tilted less than this below level is upright (closed, or side-hinged)
 BAR_OFF_LEAF_M = 0.075  # prior: a bar's centre stands this far off the leaf face seen from above-front
 BAR_BELOW_TOP_M = 0.035  # prior: a bar's centre lies this far below the leaf's top edge, along the leaf
 
 
 def door_face_normal(pts: np.ndarray, toward: np.ndarray, bin_m: float = 0.005, depth_m: float = 0.12,
                      tilts_deg: tuple[float, ...] = tuple(np.arange(0.0, 62.6, 2.5)),
-                     turns_deg: tuple[float, ...] = tuple(range(-30, 35, 5))) -> tuple[np.ndarray, float, float]:
-    """The outward normal of the flattest face at the front of an object's points (N, 3, world):
+                     turns_deg: tuple[float, ...] = tuple(range(-30, 35, 5)),
+                     span_m: float = 0.08) -> tuple[np.ndarray, float, float]:
+    """The outward normal of the largest face at the front of an object's points (N, 3, world):
     among directions turned up to ±30° about the vertical from `toward` (3,, horizontal: the way the
     front faces as seen) and tilted 0–62.5° down, the one along which the front `depth_m` of the points
-    stacks most into one `bin_m` slab (a door leaf seen face-on). A bottom-hinged door opened by θ
-    faces θ down; a closed door or a side-hinged one faces level.
+    stacks the most of all its points into one `bin_m` slab that spans `span_m` or more both ways
+    within it (a door leaf seen face-on, not an edge). A bottom-hinged door opened by θ faces θ down;
+    a closed door or a side-hinged one faces level.
     → (unit normal n (3,), its tilt below level (rad), the face's offset n·x (m))."""
     t = np.array([toward[0], toward[1], 0.0])
     base = float(np.arctan2(t[1], t[0]))
     c = pts.mean(axis=0)
     nb = int(round(depth_m / bin_m))
-    best = (-1.0, _unit(t), 0.0, float(_unit(t) @ c))
+    scored = []
     for tilt in np.radians(tilts_deg):
         for turn in np.radians(turns_deg):
             n = np.array([np.cos(base + turn) * np.cos(tilt), np.sin(base + turn) * np.cos(tilt), -np.sin(tilt)])
@@ -343,10 +345,18 @@ def door_face_normal(pts: np.ndarray, toward: np.ndarray, bin_m: float = 0.005, 
             top = float(s.max())
             counts = np.histogram(s, bins=nb, range=(top - depth_m, top))[0]
             k = int(counts.argmax())
-            sharp = float(counts[k]) / max(float(counts.sum()), 1.0)
-            if sharp > best[0] + 1e-9:
-                best = (sharp, n, float(tilt), float(n @ c) + top - depth_m + (k + 0.5) * bin_m)
-    return best[1], best[2], best[3]
+            scored.append((float(counts[k]) / len(pts), n, float(tilt), top - depth_m + (k + 0.5) * bin_m))
+    scored.sort(key=lambda x: -x[0])
+    for _, n, tilt, off in scored:
+        slab = pts[np.abs((pts - c) @ n - off) < bin_m]
+        if len(slab) < 20:
+            continue
+        side = _unit(np.cross([0.0, 0.0, 1.0], n))
+        up = np.cross(n, side)
+        if np.ptp(slab @ side) >= span_m and np.ptp(slab @ up) >= span_m:
+            return n, tilt, float(n @ c) + off
+    n = _unit(t)
+    return n, 0.0, float(np.max(pts @ n))
 
 
 @dataclass

@@ -10,7 +10,7 @@ from typing import Callable
 
 from bridgeact.geometry.shapes import footprint, support_height
 from bridgeact.grounding.base import GroundingError
-from bridgeact.skills.behaviours import held_or_seen_tool, observe_region
+from bridgeact.skills.behaviours import held_model_points, held_or_seen_tool, observe_region
 from bridgeact.skills.constraints import Constraint
 from bridgeact.skills.context import SkillContext
 from bridgeact.skills.plugin import Behaviour, FlowOp, PostCondition
@@ -58,14 +58,17 @@ def on_support(ctx: SkillContext, state: StepState, step: Step, xy_tol: float, z
     """The held object (freshly seen) over the support (as grounded at the step's start, before the arm
     and the object occlude it): off-centre by at most what keeps its footprint on the support (inside a
     hollow one's walls) with a margin, never stricter than `xy_tol`; its bottom within `z_tol` of a
-    plate's top or a bowl's floor. Its bottom is the lower of its lowest seen points and its top less
+    plate's top or a bowl's floor. While the hand holds it, its points are the hand's grasp-time model
+    (the hand hides it, and a colour phrase may pick a lookalike), after the release a fresh view. Its bottom is the lower of its lowest seen points and its top less
     its tallest seen extent in the step (after the release the arm may hide all but its top)."""
     def check() -> str | None:
         tgt = state.target_region.points
-        try:
-            tool = observe_region(ctx, step.tool).points
-        except GroundingError as e:
-            return str(e)
+        tool = held_model_points(ctx.read("/held_model"), step.tool, ctx.robot.tcp())  # in the hand: its model
+        if tool is None:
+            try:
+                tool = observe_region(ctx, step.tool).points
+            except GroundingError as e:
+                return str(e)
         surface, hollow = support_height(tgt)  # a plate's top, or a bowl's floor
         low, high = (float(v) for v in np.percentile(tool[:, 2], [3, 97]))
         state.tool_height = max(state.tool_height, high - low)  # its tallest view in this step

@@ -212,6 +212,24 @@ def observe_region(ctx: SkillContext, oid: str) -> Region:
     return ctx.grounder.ground(ctx.robot.observe(), oid, ctx.text(oid))
 
 
+def observe_region_near(ctx: SkillContext, oid: str, centre_xy: np.ndarray, radius_m: float) -> Region:
+    """A fresh observation's region of `oid` among what is seen within `radius_m` of `centre_xy` (2,,
+    world) only — where the robot put it: a lookalike elsewhere cannot answer for it (GroundingError
+    when it is not seen there)."""
+    from dataclasses import replace
+
+    obs = ctx.robot.observe()
+    H, W = obs.depth.shape
+    vs, us = np.mgrid[0:H, 0:W]
+    z = obs.depth.astype(np.float64)
+    fx, fy, cx, cy = obs.K[0, 0], obs.K[1, 1], obs.K[0, 2], obs.K[1, 2]
+    p_cam = np.stack([(us - cx) * z / fx, (vs - cy) * z / fy, z], axis=-1)  # (H, W, 3) camera frame
+    p_xy = (p_cam @ obs.T_world_cam[:3, :3].T + obs.T_world_cam[:3, 3])[..., :2]  # (H, W, 2) world
+    depth = obs.depth.copy()
+    depth[np.linalg.norm(p_xy - np.asarray(centre_xy)[:2], axis=-1) > radius_m] = np.nan
+    return ctx.grounder.ground(replace(obs, depth=depth), oid, ctx.text(oid))
+
+
 def sample_queries(tool_pts: np.ndarray, target_pts: np.ndarray, n_queries: int,
                    rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """The flow's queries: n_queries drawn tool:target = 3:1 from the two point sets (with replacement

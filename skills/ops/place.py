@@ -10,7 +10,7 @@ from typing import Callable
 
 from bridgeact.geometry.shapes import footprint, support_height
 from bridgeact.grounding.base import GroundingError
-from bridgeact.skills.behaviours import held_model_points, held_or_seen_tool, observe_region
+from bridgeact.skills.behaviours import held_model_points, held_or_seen_tool, observe_region_near
 from bridgeact.skills.constraints import Constraint
 from bridgeact.skills.context import SkillContext
 from bridgeact.skills.plugin import Behaviour, FlowOp, PostCondition
@@ -23,6 +23,7 @@ from bridgeact.spec.ops import AFFORDANCES, OpSpec
 SPEC = OpSpec("place", "o2o", SUPPORTS, tool_types=GRASPABLE, holds="tool", releases=True,
               params=AFFORDANCES["place"], description="put the held tool object on/in the target and let go")
 PLACE_MARGIN_M, PLACE_WALL_M = 0.01, 0.01  # place's off-centre room: the margin kept, a container's wall
+NEAR_M = 0.04  # the let-go object is looked for within this of the support's footprint
 
 
 class Place(FlowOp):
@@ -59,14 +60,15 @@ def on_support(ctx: SkillContext, state: StepState, step: Step, xy_tol: float, z
     and the object occlude it): off-centre by at most what keeps its footprint on the support (inside a
     hollow one's walls) with a margin, never stricter than `xy_tol`; its bottom within `z_tol` of a
     plate's top or a bowl's floor. While the hand holds it, its points are the hand's grasp-time model
-    (the hand hides it, and a colour phrase may pick a lookalike), after the release a fresh view. Its bottom is the lower of its lowest seen points and its top less
+    (the hand hides it, and a colour phrase may pick a lookalike), after the release a fresh view of
+    the support and `NEAR_M` about it. Its bottom is the lower of its lowest seen points and its top less
     its tallest seen extent in the step (after the release the arm may hide all but its top)."""
     def check() -> str | None:
         tgt = state.target_region.points
         tool = held_model_points(ctx.read("/held_model"), step.tool, ctx.robot.tcp())  # in the hand: its model
-        if tool is None:
+        if tool is None:  # let go: seen over the support and about it (a lookalike elsewhere cannot answer)
             try:
-                tool = observe_region(ctx, step.tool).points
+                tool = observe_region_near(ctx, step.tool, footprint(tgt)[0], footprint(tgt)[1] + NEAR_M).points
             except GroundingError as e:
                 return str(e)
         surface, hollow = support_height(tgt)  # a plate's top, or a bowl's floor

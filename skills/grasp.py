@@ -38,9 +38,11 @@ class GraspCandidate:
     approach: np.ndarray | None = None  # (3,) world approach direction; None = straight down
     object_points: np.ndarray | None = None  # (N, 3) world points of the object as planned (held model)
     open_m: float = MAX_OPEN_M  # finger opening for the approach (handles: narrow, to fit behind the bar)
+    pregrasp_m: float = 0.12  # how far the pregrasp backs off (handles: 10 cm, what their IK check asked)
 
-    def pregrasp(self, d: float = 0.12) -> np.ndarray:
-        """T_world_ee backed off `d` against the approach direction."""
+    def pregrasp(self, d: float | None = None) -> np.ndarray:
+        """T_world_ee backed off `d` (else `pregrasp_m`) against the approach direction."""
+        d = self.pregrasp_m if d is None else d
         T = self.T_world_ee.copy()
         a = np.array([0.0, 0.0, -1.0]) if self.approach is None else self.approach
         T[:3, 3] -= a * d
@@ -240,7 +242,7 @@ def sample_handle_grasps(handle_pts: np.ndarray, reachable: Callable[[np.ndarray
 
     out: list[GraspCandidate] = []
     for cand in _handle_candidates(bar, u, standoff_m, door_normal):
-        if reachable(cand.T_world_ee) and reachable(cand.pregrasp(0.1)):
+        if reachable(cand.T_world_ee) and reachable(cand.pregrasp()):
             cand.score += motion_score(cand.T_world_ee)
             out.append(cand)
     out.sort(key=lambda c: -c.score)
@@ -297,7 +299,8 @@ def _handle_candidates(bar: np.ndarray, u: np.ndarray, standoff_m: float,
             T = np.eye(4)
             T[:3, :3] = np.stack([np.cross(y, a), y, a], axis=1)
             T[:3, 3] = centre + up * (top - float(centre @ up))  # fingertips (11 mm past the TCP) about the bar's far face
-            yield GraspCandidate(T, 0.02, 1.2 - (0.05 if sign < 0 else 0.0), 0.0, approach=a, open_m=HANDLE_OPEN_M)
+            yield GraspCandidate(T, 0.02, 1.2 - (0.05 if sign < 0 else 0.0), 0.0, approach=a, open_m=HANDLE_OPEN_M,
+                                 pregrasp_m=0.1)
     for pitch_deg in (0.0, 25.0, 45.0, 60.0, 70.0):  # horizontal, then tilted down: easier wrists for low handles
         p = np.radians(pitch_deg)
         a = -u * np.cos(p) + np.array([0.0, 0.0, -np.sin(p)])  # approach: away from the robot, into the handle
@@ -310,4 +313,4 @@ def _handle_candidates(bar: np.ndarray, u: np.ndarray, standoff_m: float,
             T[:3, :3] = np.stack([np.cross(y, a), y, a], axis=1)
             T[:3, 3] = centre + a * standoff_m
             yield GraspCandidate(T, 0.02, 1.0 - pitch_deg / 100 - (0.05 if sign < 0 else 0.0), 0.0, approach=a,
-                                 open_m=HANDLE_OPEN_M)
+                                 open_m=HANDLE_OPEN_M, pregrasp_m=0.1)

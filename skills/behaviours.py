@@ -98,8 +98,11 @@ class Ground(StepBehaviour):
         region, verdict = ground_verified(self.ctx.grounder, obs, self.object_id, text, self.part,
                                           self.ctx.objects[self.object_id].type)
         model = self.get("/held_model")
-        if region is not None and model is not None and model[0] == self.object_id == self.get("/held"):
-            verdict.ok = True  # in the hand: the hand's model of it is what the skills use
+        if model is not None and model[0] == self.object_id == self.get("/held"):
+            verdict.ok = True  # in the hand: the hand's model of it is what the skills use (the hand hides it)
+            if region is None:
+                pts = held_model_points(model, self.object_id, self.ctx.robot.tcp())
+                region = Region(self.object_id, None, pts, np.zeros_like(pts), np.zeros(obs.depth.shape, bool))
         if not verdict.ok:
             remembered = self.ctx.memory.get((self.object_id, self.part))
             if verdict.reason == "not_found" and remembered is not None and self.get("/held") != self.object_id:
@@ -207,6 +210,24 @@ def held_or_seen_tool(ctx: SkillContext, state: StepState, step: Step) -> Callab
 def observe_region(ctx: SkillContext, oid: str) -> Region:
     """A fresh observation's region of `oid` (GroundingError when not seen): what a post-condition judges."""
     return ctx.grounder.ground(ctx.robot.observe(), oid, ctx.text(oid))
+
+
+def observe_region_near(ctx: SkillContext, oid: str, centre_xy: np.ndarray, radius_m: float) -> Region:
+    """A fresh observation's region of `oid` among what is seen within `radius_m` of `centre_xy` (2,,
+    world) only — where the robot put it: a lookalike elsewhere cannot answer for it (GroundingError
+    when it is not seen there)."""
+    from dataclasses import replace
+
+    obs = ctx.robot.observe()
+    H, W = obs.depth.shape
+    vs, us = np.mgrid[0:H, 0:W]
+    z = obs.depth.astype(np.float64)
+    fx, fy, cx, cy = obs.K[0, 0], obs.K[1, 1], obs.K[0, 2], obs.K[1, 2]
+    p_cam = np.stack([(us - cx) * z / fx, (vs - cy) * z / fy, z], axis=-1)  # (H, W, 3) camera frame
+    p_xy = (p_cam @ obs.T_world_cam[:3, :3].T + obs.T_world_cam[:3, 3])[..., :2]  # (H, W, 2) world
+    depth = obs.depth.copy()
+    depth[np.linalg.norm(p_xy - np.asarray(centre_xy)[:2], axis=-1) > radius_m] = np.nan
+    return ctx.grounder.ground(replace(obs, depth=depth), oid, ctx.text(oid))
 
 
 def sample_queries(tool_pts: np.ndarray, target_pts: np.ndarray, n_queries: int,

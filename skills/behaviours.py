@@ -98,7 +98,9 @@ class Ground(StepBehaviour):
         region, verdict = ground_verified(self.ctx.grounder, obs, self.object_id, text, self.part,
                                           self.ctx.objects[self.object_id].type)
         model = self.get("/held_model")
-        if region is not None and model is not None and model[0] == self.object_id == self.get("/held"):
+        if model is not None and model[0] == self.object_id == self.get("/held") and self.part is None:
+            if region is None or verdict.reason == "ambiguous":  # hidden by the hand, or like another one
+                region = held_region(model, self.object_id, self.ctx.robot.tcp(), obs.depth.shape)
             verdict.ok = True  # in the hand: the hand's model of it is what the skills use
         if not verdict.ok:
             remembered = self.ctx.memory.get((self.object_id, self.part))
@@ -167,6 +169,13 @@ class Survey(py_trees.behaviour.Behaviour):
 def held_points(T_world_ee: np.ndarray, pts_ee: np.ndarray) -> np.ndarray:
     """Held-object model points (N, 3) in the TCP frame → world, at the hand pose T_world_ee."""
     return (pts_ee @ T_world_ee[:3, :3].T + T_world_ee[:3, 3]).astype(np.float32)
+
+
+def held_region(model: tuple, object_id: str, T_world_ee: np.ndarray, image_hw: tuple[int, int]) -> Region:
+    """The held object's region from the hand's model (`/held_model`) at the hand pose T_world_ee: where it
+    is without looking (an empty image mask, grey colours)."""
+    pts = held_points(T_world_ee, model[1])
+    return Region(object_id, None, pts, np.full_like(pts, 0.5), np.zeros(image_hw, bool), info={"held_model": True})
 
 
 def held_model_points(model: tuple | None, object_id: str, T_world_ee: np.ndarray) -> np.ndarray | None:

@@ -88,3 +88,34 @@ def test_pour_lip_ends_over_the_targets_near_side():
     capped = LipOverTarget(cup_at, lambda: basket, max_shift_m=0.05)(wrong_way, T0)
     assert np.linalg.norm(capped[-1][:2, 3] - wrong_way[-1][:2, 3]) <= 0.05 + 1e-9
     assert LipOverTarget(lambda T: None, lambda: basket)(wrong_way, T0) is wrong_way
+
+
+def test_pour_tilts_about_the_lip_toward_the_target_by_a_stride_only_once_over_it():
+    from bridgeact.geometry.shapes import pour_lip
+    from bridgeact.skills.ops.pour import TiltAboutLip
+
+    cup, basket = _bowl(c=(0.5, 0.0), r=0.035, h=0.09), _disc((0.5, 0.35), 0.1, 0.08)
+    Tu = _hand(0.5, 0.0, 0.1)  # upright, at the step's start
+
+    def cup_at(T):
+        M = T @ np.linalg.inv(Tu)
+        return cup @ M[:3, :3].T + M[:3, 3]
+
+    lip, goal, d = pour_lip(cup, basket)
+    tilt = TiltAboutLip(cup_at, lambda: basket, lambda: Tu, angle_deg=110.0, stride_deg=30.0)
+    T0 = Tu.copy()
+    T0[:3, 3] += goal - lip  # the lip at its goal, upright
+    still = [T0.copy() for _ in range(3)]  # a flow that hardly tilts
+    out = tilt(still, T0)
+    up = out[-1][:3, :3] @ Tu[:3, :3].T[:, 2]
+    assert abs(np.degrees(np.arctan2(up @ d, up[2])) - 30.0) < 1e-6  # one stride, toward the target
+    M = out[-1] @ np.linalg.inv(Tu)
+    assert np.linalg.norm(M[:3, :3] @ lip + M[:3, 3] - goal) < 1e-6  # about the lip: it stays at its goal
+    again = tilt(still, out[-1])  # from 30°: on to 60°, and never past `angle_deg`
+    up = again[-1][:3, :3] @ Tu[:3, :3].T[:, 2]
+    assert abs(np.degrees(np.arctan2(up @ d, up[2])) - 60.0) < 1e-6
+    far = [W.copy() for W in still]
+    for W in far:
+        W[0, 3] += 0.1  # the lip 10 cm beside its goal: no tilt
+    assert all(np.allclose(V[:3, :3], Tu[:3, :3]) for V in tilt(far, T0))
+    assert TiltAboutLip(cup_at, lambda: basket, lambda: None, 110.0)(still, T0) is still

@@ -130,7 +130,11 @@ AFFORDANCES: dict[str, tuple[ParamSpec, ...]] = {
     "pour": (_P("angle_deg", float, 110.0, 45.0, 160.0, help="tilt angle"),
              _P("aim", str, "target", choices=("target", "flow"),
                 help="where the lip ends: over the seen target's near side (the flow's waypoints shifted "
-                     "there), or where the flow puts it")),
+                     "there), or where the flow puts it"),
+             _P("tilt", str, "angle", choices=("angle", "flow"),
+                help="how the held container turns: with its lip over the target, toward it about the lip "
+                     "by at least 30° per prediction until `angle_deg` (the flow's faster tilt kept), or the "
+                     "flow's own rotation")),
     "press": (),
     "hang_on": (_P("heading", str, "peg", choices=("peg", "flow"),
                    help="the held mug's heading: turned so its handle ring's hole lies along the peg "

@@ -12,7 +12,7 @@ from scipy.spatial.transform import Rotation
 from bridgeact.geometry.shapes import pour_lip, rim_geometry
 from bridgeact.grounding.base import Region
 from bridgeact.skills.behaviours import held_or_seen_tool
-from bridgeact.skills.constraints import Constraint
+from bridgeact.skills.constraints import Chain, Constraint
 from bridgeact.skills.context import SkillContext
 from bridgeact.skills.grasp import MAX_OPEN_M, GraspCandidate, chain_reach
 from bridgeact.skills.plugin import Behaviour, FlowOp, PostCondition
@@ -33,12 +33,19 @@ class Pour(FlowOp):
     reground_target = False  # the target container does not move: aimed at as first seen
 
     def constraint(self, ctx: SkillContext, state: StepState, step: Step) -> Constraint | None:
-        if self.value(step, "aim") == "flow":
-            return None
-
+        """The lip over the target (`aim: target`), then the tilt toward it about the lip (`tilt: angle`);
+        None when both are the flow's."""
         def target() -> np.ndarray | None:  # the target container as first seen (`reground_target` is off)
             return None if state.target_region is None else state.target_region.points
-        return LipOverTarget(held_or_seen_tool(ctx, state, step), target)
+
+        def upright() -> np.ndarray | None:  # T_world_ee at the step's start: the container upright
+            return state.T_start
+
+        tool = held_or_seen_tool(ctx, state, step)
+        parts = ([LipOverTarget(tool, target)] if self.value(step, "aim") != "flow" else []) + \
+                ([TiltAboutLip(tool, target, upright, float(self.value(step, "angle_deg")))]
+                 if self.value(step, "tilt") != "flow" else [])
+        return None if not parts else parts[0] if len(parts) == 1 else Chain(tuple(parts))
 
     def post_condition(self, ctx: SkillContext, state: StepState, step: Step) -> PostCondition:
         need = float(self.value(step, "angle_deg")) - TILT_SLACK_DEG
@@ -66,8 +73,8 @@ def pour_grasps(cup: np.ndarray, target: np.ndarray, reachable_chain: Callable[[
     must reach its pregrasp, the grasp, the lift, the pose over the target and the tilted
     poses (0.3 and 1.0 of the angle, as the keypoint flow tilts) in turn, IK seeded along
     (from the current T_world_ee `T_now` through interpolated poses, as the controller tracks).
-    A container too wide for the hand to span is pinched at its wall from above instead
-    (`pour_rim_grasps`).
+    Each carries the container's points (the held model). A container too wide for the hand to span
+    is pinched at its wall from above instead (`pour_rim_grasps`).
     """
     c, r, top, bottom = rim_geometry(cup)
     lip, goal, d = pour_lip(cup, target)
@@ -82,7 +89,7 @@ def pour_grasps(cup: np.ndarray, target: np.ndarray, reachable_chain: Callable[[
             pr = np.radians(pitch_deg)
             a = Rotation.from_euler("z", yaw_deg, degrees=True).apply(a0) * np.cos(pr) + [0.0, 0.0, -np.sin(pr)]
             for k, T in enumerate((frame(pos, a, d), flip(frame(pos, a, d)))):
-                g = GraspCandidate(T, 2 * r, 0.0, np.radians(yaw_deg), approach=a)
+                g = GraspCandidate(T, 2 * r, 0.0, np.radians(yaw_deg), approach=a, object_points=cup)
                 n = pour_chain(g, lip, goal, axis, angle_deg, reachable_chain, T_now)
                 if n < 3:  # the grasp itself is out of reach
                     continue
@@ -168,6 +175,61 @@ class LipOverTarget:
         for k, W in enumerate(waypoints):
             V = W.copy()
             V[:2, 3] += d * (k + 1) / n
+            out.append(V)
+        return out
+
+
+@dataclass(frozen=True)
+class TiltAboutLip:
+    """pour: with the lip over the target, the held container turns toward it about its lip, at least
+    `stride_deg` per prediction until `angle_deg`. The lip, the tilt axis z × d and the upright pose come
+    from the step's start (`pour_lip` of the held container as seen with the hand at `read_upright()`);
+    each waypoint keeps the lip where the flow (and `LipOverTarget`) put it and is turned, from upright,
+    by the larger of the flow's own tilt toward the target and the stride's ramp from the tilt at the
+    prediction's start (the flow's turn about other axes is not followed: the grasp was planned for
+    this tilt). A prediction whose last lip is not within `over_m` of its goal across keeps the tilt it
+    starts with (nothing poured beside the target); one over it but below the target's top + `clear_m`
+    is raised to it first. The flow decides where the lip goes and how fast it tilts beyond the stride.
+    Camera only: `read_tool(T_world_ee)` → the held container's points (N, 3), `read_target()` → the
+    target's points (M, 3) as first seen; either (or the upright pose) None: the waypoints are kept."""
+    relaxable = True  # FollowWaypoints drops it for a prediction the arm cannot follow
+
+    read_tool: Callable[[np.ndarray], np.ndarray | None]
+    read_target: Callable[[], np.ndarray | None]
+    read_upright: Callable[[], np.ndarray | None]
+    angle_deg: float
+    stride_deg: float = 30.0
+    over_m: float = 0.03
+    clear_m: float = 0.02
+
+    def __call__(self, waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
+        Tu, tgt = self.read_upright(), self.read_target()
+        cup = None if Tu is None else self.read_tool(Tu)
+        if cup is None or tgt is None or len(cup) < 10 or len(tgt) < 5 or not waypoints:
+            return waypoints
+        lip_u, goal, d = pour_lip(cup, tgt)  # with the hand at Tu (upright), world frame
+        axis = np.cross([0.0, 0.0, 1.0], d)  # a turn about it takes the container's up toward d
+
+        def tilt(W: np.ndarray) -> float:  # the container's tilt toward d with the hand at W (rad)
+            up = W[:3, :3] @ Tu[:3, :3].T[:, 2]
+            return float(np.arctan2(up @ d, up[2]))
+
+        def lip(W: np.ndarray) -> np.ndarray:  # the lip with the hand at W
+            return W[:3, :3] @ (Tu[:3, :3].T @ (lip_u - Tu[:3, 3])) + W[:3, 3]
+
+        end = lip(waypoints[-1])
+        over = float(np.linalg.norm(end[:2] - goal[:2])) < self.over_m
+        rise = max(0.0, float(np.percentile(tgt[:, 2], 95)) + self.clear_m - end[2]) if over else 0.0
+        a0, goal_rad = tilt(T0), np.radians(self.angle_deg)
+        a_end = min(goal_rad, max(a0 + np.radians(self.stride_deg), tilt(waypoints[-1]))) if over else a0
+        out, n = [], len(waypoints)
+        for k, W in enumerate(waypoints):
+            want = float(np.clip(max(tilt(W), a0 + (a_end - a0) * (k + 1) / n), 0.0, goal_rad)) if over else a0
+            R = Rotation.from_rotvec(axis * want).as_matrix()
+            p = lip(W) + np.array([0.0, 0.0, rise * (k + 1) / n])
+            V = np.eye(4)
+            V[:3, :3] = R @ Tu[:3, :3]
+            V[:3, 3] = p - R @ (lip_u - Tu[:3, 3])
             out.append(V)
         return out
 

@@ -139,6 +139,10 @@ AFFORDANCES: dict[str, tuple[ParamSpec, ...]] = {
     "hang_on": (_P("heading", str, "peg", choices=("peg", "flow"),
                    help="the held mug's heading: turned so its handle ring's hole lies along the peg "
                         "(perceived), or the flow's own rotation"),
+                _P("approach", str, "peg", choices=("peg", "flow"),
+                   help="the ring's hole along the hang's seen path (up over the stopper, to in front of the "
+                        "tip, along the peg past the stopper, down onto it) at least 8 cm per prediction, or "
+                        "where the flow carries it"),
                 _P("aim", str, "peg", choices=("peg", "flow"),
                    help="near the peg, the ring's hole held on the peg's line (across and in height; "
                         "the flow decides how far along), or where the flow puts it")),

@@ -46,10 +46,12 @@ class HangOn(FlowOp):
         return {"tool_points": tool_pts, "target_points": hook_points(ctx.memory, target.object_id, target.points)}
 
     def constraint(self, ctx: SkillContext, state: StepState, step: Step) -> Constraint | None:
-        """The ring's heading along the peg (`heading: peg`) and its hole on the peg's line (`aim: peg`),
-        the held mug against the hook seen at the step's start; None when both are the flow's."""
+        """The ring's heading along the peg (`heading: peg`), its hole along the hang's path (`approach:
+        peg`) and on the peg's line near it (`aim: peg`), the held mug against the hook seen at the step's
+        start; None when all are the flow's."""
         mug, hook = seen_tool_and_target(ctx, state, step)
         parts = ([RingAlongPeg(mug, hook)] if self.value(step, "heading") != "flow" else []) + \
+                ([RingAlongHang(mug, hook)] if self.value(step, "approach") != "flow" else []) + \
                 ([RingOntoPeg(mug, hook)] if self.value(step, "aim") != "flow" else [])
         return None if not parts else parts[0] if len(parts) == 1 else Chain(tuple(parts))
 
@@ -180,6 +182,55 @@ class RingOntoPeg:
             d *= min(1.0, self.max_shift_m / max(float(np.linalg.norm(d)), 1e-9)) * (k + 1) / n
             V = W.copy()
             V[:3, 3] += d
+            out.append(V)
+        return out
+
+
+@dataclass(frozen=True)
+class RingAlongHang:
+    """hang_on: the ring's hole goes along the hang's path (`hang_keypoints`: from far, up over the
+    stopper, over the point 4 cm beyond the tip and down to threading height; lined up in front of the
+    tip, along the peg past the stopper and down onto its rest), at least `stride_m` along it per
+    prediction, or as far as the flow carries it along the path's first leg where that is farther; each
+    waypoint is shifted so its hole lies on the path, ramped over the prediction. The learned flow's carry
+    is that of its demonstrations' hook, wherever this one is; the flow decides the pace beyond the stride.
+    Camera only, as `RingAlongPeg` (compose after it: its turn keeps the hole where it is); either not
+    seen: the waypoints are kept."""
+    relaxable = True  # FollowWaypoints drops it for a prediction the arm cannot follow
+
+    read_mug: Callable[[np.ndarray], np.ndarray | None]
+    read_peg: Callable[[], np.ndarray | None]
+    stride_m: float = 0.08
+
+    def __call__(self, waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
+        seen = _ring_and_peg(self.read_mug, self.read_peg, T0)
+        if seen is None or not waypoints:
+            return waypoints
+        H, P = seen
+        path = np.array([H.hole, *(g for g, _ in hang_keypoints(H, P))])  # (4, 3) hole positions, world
+        seg = np.diff(path, axis=0)
+        lens = np.linalg.norm(seg, axis=1)
+        total = float(lens.sum())
+        if total < 1e-4:  # at the rest already
+            return waypoints
+
+        def hole_at(W: np.ndarray) -> np.ndarray:  # the hole with the hand at W
+            M = W @ np.linalg.inv(T0)  # T0 → W, world frame
+            return M[:3, :3] @ H.hole + M[:3, 3]
+
+        def on_path(a: float) -> np.ndarray:  # the point `a` metres along the path
+            for p, v, n in zip(path[:-1], seg, lens):
+                if a <= n:
+                    return p + v * a / max(n, 1e-9)
+                a -= n
+            return path[-1]
+
+        first = seg[int(np.argmax(lens > 1e-6))] / max(float(lens[lens > 1e-6][0]), 1e-9)
+        a = min(total, max(self.stride_m, float((hole_at(waypoints[-1]) - H.hole) @ first)))
+        out, n = [], len(waypoints)
+        for k, W in enumerate(waypoints):
+            V = W.copy()
+            V[:3, 3] += on_path(a * (k + 1) / n) - hole_at(W)
             out.append(V)
         return out
 

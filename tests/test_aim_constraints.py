@@ -1,5 +1,6 @@
-"""The aim constraints on synthetic points: cut's blade through the seen fruit (`BladeThroughTarget`),
-hang_on's ring held on the peg's line (`RingOntoPeg`), and which constraints each subtree carries."""
+"""The aim constraints on synthetic points: cut's blade through the seen fruit (`BladeThroughTarget`,
+`StrokeThrough`),
+hang_on's ring along the hang's path (`RingAlongHang`) and on the peg's line (`RingOntoPeg`), and which constraints each subtree carries."""
 import numpy as np
 import pytest
 
@@ -82,6 +83,27 @@ def test_blade_through_target_comes_onto_a_far_fruit_from_above_it():
     assert np.allclose(out[1][:2, 3], out[2][:2, 3]) and out[2][2, 3] == pytest.approx(W[1][2, 3])
 
 
+def test_stroke_through_lowers_a_shallow_stroke_over_the_fruit_by_a_stride_down_to_the_cut_depth():
+    from bridgeact.skills.ops.cut import StrokeThrough
+
+    knife, fruit = _knife(), _fruit((0.46, 0.0))  # the fruit under the blade; its top 8 cm, the table at 0
+    T0 = frame([0.35, 0.0, 0.10], [0, 0, -1.0], [0, 1.0, 0])
+    lifted = knife + [0, 0, 0.06]  # the blade's edge 6 cm up, over the fruit
+    at = _held(lifted, T0)
+    shallow = [T0.copy() for _ in range(3)]
+    for k, V in enumerate(shallow):
+        V[2, 3] -= 0.005 * (k + 1)  # the flow's stroke: 1.5 cm down
+    out = StrokeThrough(at, lambda: fruit, lambda: 0.0, stride_m=0.03)(shallow, T0)
+    assert at(out[-1])[:, 2].min() == pytest.approx(lifted[:, 2].min() - 0.03, abs=1e-6)  # a stride down
+    assert [V[2, 3] for V in out] == sorted(V[2, 3] for V in out)[::-1]  # ramped down
+    deep = StrokeThrough(at, lambda: fruit, lambda: 0.0, stride_m=0.2)(shallow, T0)
+    goal = 0.1 * (np.percentile(fruit[:, 2], 95) - 0.0)
+    assert at(deep[-1])[:, 2].min() == pytest.approx(goal, abs=1e-6)  # never deeper than the cut-through height
+    beside = StrokeThrough(at, lambda: _fruit((0.46, 0.3)), lambda: 0.0)(shallow, T0)
+    assert all(np.allclose(a, b) for a, b in zip(beside, shallow))  # not over the fruit: the flow's
+    assert StrokeThrough(at, lambda: fruit, lambda: None)(shallow, T0) == shallow
+
+
 def test_slide_along_moves_the_hand_the_steps_way_by_the_flows_travel():
     from bridgeact.skills.constraints import PushAlong, slide_in_plane
 
@@ -128,6 +150,31 @@ def test_ring_onto_peg_holds_the_hole_on_the_pegs_line_and_leaves_how_far_along_
     assert RingOntoPeg(at, lambda: None)(W, T0) == W
 
 
+def test_ring_along_hang_carries_the_hole_along_the_hangs_path_at_least_a_stride():
+    from bridgeact.skills.ops.hang_on import RingAlongHang
+    from bridgeact.geometry.hang import hang_keypoints, mug_handle, peg_geometry
+
+    mug, hook = _synthetic_mug(90.0), _synthetic_hook(180.0)
+    P, H0 = peg_geometry(hook), mug_handle(mug)
+    T0 = frame([0.5, 0.0, 0.09], [0, 0, -1.0], [1.0, 0, 0])
+    at = _held(mug, T0)
+    g1 = hang_keypoints(H0, P)[0][0]  # the path's first leg: straight up over the stopper
+    away = [T0.copy() for _ in range(3)]
+    for k, V in enumerate(away):
+        V[1, 3] -= 0.02 * (k + 1)  # a flow that carries the mug away, sideways
+    out = RingAlongHang(at, lambda: hook, stride_m=0.06)(away, T0)
+    up = (g1 - H0.hole) / np.linalg.norm(g1 - H0.hole)
+    for k, V in enumerate(out):
+        hole = mug_handle(at(V)).hole
+        assert hole == pytest.approx(H0.hole + up * 0.02 * (k + 1), abs=0.003)  # on the path, 6 cm in all
+    fast = [T0.copy() for _ in range(3)]
+    for k, V in enumerate(fast):
+        V[:3, 3] += up * 0.03 * (k + 1)  # the flow's own 9 cm along the first leg: its pace kept
+    assert mug_handle(at(RingAlongHang(at, lambda: hook, stride_m=0.06)(fast, T0)[-1])).hole == \
+        pytest.approx(H0.hole + up * 0.09, abs=0.003)
+    assert RingAlongHang(at, lambda: None)(away, T0) == away
+
+
 _SCENES = {  # op → (tool, target, their specs)
     "hang_on": ("mug", "hook", [ObjectSpec("mug", "mug", (0.45, -0.15, 0), (1, 1, 1), "white"),
                                 ObjectSpec("hook", "hook", (0.68, 0.12, 0), (0.5, 0.5, 0.5), "gray")]),
@@ -137,9 +184,12 @@ _SCENES = {  # op → (tool, target, their specs)
 
 
 @pytest.mark.parametrize("op, params, kinds", [
-    ("hang_on", {}, ("RingAlongPeg", "RingOntoPeg")), ("hang_on", {"heading": "flow"}, ("RingOntoPeg",)),
-    ("hang_on", {"aim": "flow"}, ("RingAlongPeg",)), ("hang_on", {"heading": "flow", "aim": "flow"}, ()),
-    ("cut", {}, ("BladeThroughTarget",)), ("cut", {"aim": "flow"}, ())])
+    ("hang_on", {}, ("RingAlongPeg", "RingAlongHang", "RingOntoPeg")),
+    ("hang_on", {"heading": "flow"}, ("RingAlongHang", "RingOntoPeg")),
+    ("hang_on", {"aim": "flow", "approach": "flow"}, ("RingAlongPeg",)),
+    ("hang_on", {"heading": "flow", "aim": "flow", "approach": "flow"}, ()),
+    ("cut", {}, ("BladeThroughTarget", "StrokeThrough")), ("cut", {"depth": "flow"}, ("BladeThroughTarget",)),
+    ("cut", {"aim": "flow", "depth": "flow"}, ())])
 def test_each_subtree_carries_its_perception_constraints_unless_asked_for_the_flows(op, params, kinds):
     from bridgeact.skills.closed_loop import FollowWaypoints
     from bridgeact.skills.constraints import Chain

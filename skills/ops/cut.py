@@ -14,7 +14,7 @@ import numpy as np
 from bridgeact.geometry.shapes import footprint, knife_parts
 from bridgeact.grounding.rgbd import support_plane
 from bridgeact.skills.behaviours import held_model_points, seen_tool_and_target
-from bridgeact.skills.constraints import Constraint
+from bridgeact.skills.constraints import Chain, Constraint
 from bridgeact.skills.context import SkillContext
 from bridgeact.skills.grasp import GraspCandidate
 from bridgeact.skills.plugin import Behaviour, FlowOp, PostCondition
@@ -45,9 +45,16 @@ class Cut(FlowOp):
         state.target_points = tgt.points  # the fruit as first seen: the blade's aim
 
     def constraint(self, ctx: SkillContext, state: StepState, step: Step) -> Constraint | None:
-        if self.value(step, "aim") == "flow":
-            return None
-        return BladeThroughTarget(*seen_tool_and_target(ctx, state, step))
+        """The blade over the seen fruit's centre (`aim: target`), then down through it (`depth:
+        through`); None when both are the flow's."""
+        knife, fruit = seen_tool_and_target(ctx, state, step)
+
+        def floor() -> float | None:  # the support plane under the fruit, else its lowest seen point
+            return state.support_z if state.support_z is not None else \
+                (state.target_bottom if state.target_points is not None else None)
+        parts = ([BladeThroughTarget(knife, fruit)] if self.value(step, "aim") != "flow" else []) + \
+                ([StrokeThrough(knife, fruit, floor)] if self.value(step, "depth") != "flow" else [])
+        return None if not parts else parts[0] if len(parts) == 1 else Chain(tuple(parts))
 
     def post_condition(self, ctx: SkillContext, state: StepState, step: Step) -> PostCondition:
         def cut_at(T: np.ndarray) -> str | None:
@@ -160,6 +167,47 @@ class BladeThroughTarget:
                 A[2, 3] += low
                 out.append(A)
             lifted_before = not over and low > 0
+            out.append(V)
+        return out
+
+
+@dataclass(frozen=True)
+class StrokeThrough:
+    """cut: over the fruit, the stroke goes through it. A prediction whose last waypoint has the blade's
+    edge (its points within 1 cm of its lowest) over the seen fruit (within its half width of the centre)
+    but the edge above the cut-through height (`depth_frac` of the fruit's seen height above `read_floor()`,
+    the support plane) is lowered, ramped over the waypoints, so the edge ends at least `stride_m` lower
+    than where the prediction starts, down to that height; never raised, and never below `floor_clear_m`
+    over the floor. The flow decides where the stroke goes and when; the fruit how deep it must. Camera
+    only, as `BladeThroughTarget` (compose after it), `read_floor()` → the support plane's height under
+    the fruit (None: the waypoints are kept)."""
+    relaxable = True  # FollowWaypoints drops it for a prediction the arm cannot follow
+
+    read_knife: Callable[[np.ndarray], np.ndarray | None]
+    read_target: Callable[[], np.ndarray | None]
+    read_floor: Callable[[], float | None]
+    depth_frac: float = 0.1  # below the post-condition's 1 - CUT_THROUGH = 0.2 of the height: a margin
+    stride_m: float = 0.03
+    floor_clear_m: float = 0.004
+
+    def __call__(self, waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
+        knife, fruit, floor = self.read_knife(T0), self.read_target(), self.read_floor()
+        if knife is None or fruit is None or floor is None or not waypoints or len(knife) < 10 or len(fruit) < 5:
+            return waypoints
+        centre, half_w = footprint(fruit)
+        top = float(np.percentile(fruit[:, 2], 95))
+        goal = max(floor + self.depth_frac * (top - floor), floor + self.floor_clear_m)
+        M = waypoints[-1] @ np.linalg.inv(T0)  # T0 → the last waypoint, world frame
+        end = knife @ M[:3, :3].T + M[:3, 3]
+        low = float(end[:, 2].min())
+        edge = end[end[:, 2] <= low + 0.01, :2]
+        if low <= goal or float(np.linalg.norm(edge - centre, axis=1).min()) > half_w:
+            return waypoints  # deep enough, or not over the fruit
+        want = max(goal, min(low, float(knife[:, 2].min()) - self.stride_m))
+        out, n = [], len(waypoints)
+        for k, W in enumerate(waypoints):
+            V = W.copy()
+            V[2, 3] -= (low - want) * (k + 1) / n
             out.append(V)
         return out
 

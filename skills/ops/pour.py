@@ -42,7 +42,7 @@ class Pour(FlowOp):
             return state.T_start
 
         tool = held_or_seen_tool(ctx, state, step)
-        parts = ([LipOverTarget(tool, target)] if self.value(step, "aim") != "flow" else []) + \
+        parts = ([LipOverTarget(tool, target, upright)] if self.value(step, "aim") != "flow" else []) + \
                 ([TiltAboutLip(tool, target, upright, float(self.value(step, "angle_deg")))]
                  if self.value(step, "tilt") != "flow" else [])
         return None if not parts else parts[0] if len(parts) == 1 else Chain(tuple(parts))
@@ -148,28 +148,46 @@ def pour_rim_grasps(cup: np.ndarray, target: np.ndarray, reachable_chain: Callab
     return out
 
 
+def lip_in_hand(read_tool: Callable[[np.ndarray], np.ndarray | None], tgt: np.ndarray | None,
+                T0: np.ndarray, Tu: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """(the held container's lip in the TCP frame (3,), its goal (3,) and the pour direction d (3,), world)
+    with the hand at T0 turned back upright (the orientation of the step's start `Tu`; T0's own when None):
+    `pour_lip` reads the rim of an upright container. None when the container or the target is not seen."""
+    Tv = T0.copy()
+    if Tu is not None:
+        Tv[:3, :3] = Tu[:3, :3]
+    cup = read_tool(Tv)
+    if cup is None or tgt is None or len(cup) < 10 or len(tgt) < 5:
+        return None
+    lip, goal, d = pour_lip(cup, tgt)
+    return Tv[:3, :3].T @ (lip - Tv[:3, 3]), goal, d
+
+
 @dataclass(frozen=True)
 class LipOverTarget:
     """pour: the lip ends over the target. The held container's lip (the rim point facing the target,
-    `pour_lip`, with the hand at the prediction's start) is carried with each waypoint; every waypoint
-    is shifted horizontally by the offset of the lip at the last waypoint from its goal over the
-    target's near side, ramped over the waypoints, at most `max_shift_m` per prediction. The flow
-    decides the lift and the tilt, the target where the lip goes. Camera only: `read_tool(T_world_ee)`
-    → the held container's points (N, 3) with the hand there, `read_target()` → the target's points
-    (M, 3) as first seen; either None: the waypoints are kept."""
+    `pour_lip`, with the hand at the prediction's start turned back upright: `lip_in_hand`) is carried
+    with each waypoint; every waypoint is shifted horizontally by the offset of the lip at the last
+    waypoint from its goal over the target's near side, ramped over the waypoints, at most `max_shift_m`
+    per prediction. The flow decides the lift, the target where the lip goes. Camera only:
+    `read_tool(T_world_ee)` → the held container's points (N, 3) with the hand there, `read_target()` →
+    the target's points (M, 3) as first seen, `read_upright()` → T_world_ee at the step's start (None:
+    the prediction's start is taken as upright); the container or the target None: the waypoints are
+    kept."""
     relaxable = True  # FollowWaypoints drops it for a prediction the arm cannot follow
 
     read_tool: Callable[[np.ndarray], np.ndarray | None]
     read_target: Callable[[], np.ndarray | None]
+    read_upright: Callable[[], np.ndarray | None] = lambda: None
     max_shift_m: float = 0.1
 
     def __call__(self, waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
-        cup, tgt = self.read_tool(T0), self.read_target()
-        if cup is None or tgt is None or len(cup) < 10 or len(tgt) < 5 or not waypoints:
+        seen = None if not waypoints else lip_in_hand(self.read_tool, self.read_target(), T0, self.read_upright())
+        if seen is None:
             return waypoints
-        lip, goal, _ = pour_lip(cup, tgt)
-        M = waypoints[-1] @ np.linalg.inv(T0)  # T0 → the last waypoint, world frame
-        d = goal[:2] - (M[:3, :3] @ lip + M[:3, 3])[:2]
+        lip_ee, goal, _ = seen
+        W = waypoints[-1]
+        d = goal[:2] - (W[:3, :3] @ lip_ee + W[:3, 3])[:2]
         d *= min(1.0, self.max_shift_m / max(float(np.linalg.norm(d)), 1e-9))
         out, n = [], len(waypoints)
         for k, W in enumerate(waypoints):
@@ -182,16 +200,15 @@ class LipOverTarget:
 @dataclass(frozen=True)
 class TiltAboutLip:
     """pour: with the lip over the target, the held container turns toward it about its lip, at least
-    `stride_deg` per prediction until `angle_deg`. The lip, the tilt axis z × d and the upright pose come
-    from the step's start (`pour_lip` of the held container as seen with the hand at `read_upright()`);
-    each waypoint keeps the lip where the flow (and `LipOverTarget`) put it and is turned, from upright,
-    by the larger of the flow's own tilt toward the target and the stride's ramp from the tilt at the
-    prediction's start (the flow's turn about other axes is not followed: the grasp was planned for
-    this tilt). A prediction whose last lip is not within `over_m` of its goal across keeps the tilt it
-    starts with (nothing poured beside the target); one over it but below the target's top + `clear_m`
-    is raised to it first. The flow decides where the lip goes and how fast it tilts beyond the stride.
-    Camera only: `read_tool(T_world_ee)` → the held container's points (N, 3), `read_target()` → the
-    target's points (M, 3) as first seen; either (or the upright pose) None: the waypoints are kept."""
+    `stride_deg` per prediction until `angle_deg`. The lip and the tilt axis z × d come from the hand at
+    the prediction's start turned back upright (`lip_in_hand`), upright from the step's start
+    (`read_upright()`); each waypoint keeps the lip where the flow (and `LipOverTarget`) put it and is
+    turned, from upright, by the larger of the flow's own tilt toward the target and the stride's ramp
+    from the tilt at the prediction's start (the flow's turn about other axes is not followed: the grasp
+    was planned for this tilt). A prediction whose last lip is not within `over_m` of its goal across
+    keeps the tilt it starts with (nothing poured beside the target); one over it but below the target's
+    top + `clear_m` is raised to it first. The flow decides where the lip goes and how fast it tilts
+    beyond the stride. Camera only, as `LipOverTarget`; the upright pose None: the waypoints are kept."""
     relaxable = True  # FollowWaypoints drops it for a prediction the arm cannot follow
 
     read_tool: Callable[[np.ndarray], np.ndarray | None]
@@ -204,10 +221,10 @@ class TiltAboutLip:
 
     def __call__(self, waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
         Tu, tgt = self.read_upright(), self.read_target()
-        cup = None if Tu is None else self.read_tool(Tu)
-        if cup is None or tgt is None or len(cup) < 10 or len(tgt) < 5 or not waypoints:
+        seen = None if Tu is None or not waypoints else lip_in_hand(self.read_tool, tgt, T0, Tu)
+        if seen is None:
             return waypoints
-        lip_u, goal, d = pour_lip(cup, tgt)  # with the hand at Tu (upright), world frame
+        lip_ee, goal, d = seen
         axis = np.cross([0.0, 0.0, 1.0], d)  # a turn about it takes the container's up toward d
 
         def tilt(W: np.ndarray) -> float:  # the container's tilt toward d with the hand at W (rad)
@@ -215,7 +232,7 @@ class TiltAboutLip:
             return float(np.arctan2(up @ d, up[2]))
 
         def lip(W: np.ndarray) -> np.ndarray:  # the lip with the hand at W
-            return W[:3, :3] @ (Tu[:3, :3].T @ (lip_u - Tu[:3, 3])) + W[:3, 3]
+            return W[:3, :3] @ lip_ee + W[:3, 3]
 
         end = lip(waypoints[-1])
         over = float(np.linalg.norm(end[:2] - goal[:2])) < self.over_m
@@ -225,11 +242,10 @@ class TiltAboutLip:
         out, n = [], len(waypoints)
         for k, W in enumerate(waypoints):
             want = float(np.clip(max(tilt(W), a0 + (a_end - a0) * (k + 1) / n), 0.0, goal_rad)) if over else a0
-            R = Rotation.from_rotvec(axis * want).as_matrix()
-            p = lip(W) + np.array([0.0, 0.0, rise * (k + 1) / n])
+            R = Rotation.from_rotvec(axis * want).as_matrix() @ Tu[:3, :3]  # the hand turned from upright
             V = np.eye(4)
-            V[:3, :3] = R @ Tu[:3, :3]
-            V[:3, 3] = p - R @ (lip_u - Tu[:3, 3])
+            V[:3, :3] = R
+            V[:3, 3] = lip(W) + [0.0, 0.0, rise * (k + 1) / n] - R @ lip_ee  # the lip kept where W puts it
             out.append(V)
         return out
 

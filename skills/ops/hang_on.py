@@ -191,8 +191,8 @@ class RingAlongHang:
     """hang_on: the ring's hole goes along the hang's path (`hang_keypoints`: from far, up over the
     stopper, over the point 4 cm beyond the tip and down to threading height; lined up in front of the
     tip, along the peg past the stopper and down onto its rest), at least `stride_m` along it per
-    prediction, or as far as the flow carries it along the path's first leg where that is farther; each
-    waypoint is shifted so its hole lies on the path, ramped over the prediction. The learned flow's carry
+    prediction (ramped over its waypoints), or as far as the flow carries it where that is farther (the
+    path's point nearest each waypoint's hole); each waypoint is shifted so its hole lies on the path. The learned flow's carry
     is that of its demonstrations' hook, wherever this one is; the flow decides the pace beyond the stride.
     Camera only, as `RingAlongPeg` (compose after it: its turn keeps the hole where it is); either not
     seen: the waypoints are kept."""
@@ -225,12 +225,18 @@ class RingAlongHang:
                 a -= n
             return path[-1]
 
-        first = seg[int(np.argmax(lens > 1e-6))] / max(float(lens[lens > 1e-6][0]), 1e-9)
-        a = min(total, max(self.stride_m, float((hole_at(waypoints[-1]) - H.hole) @ first)))
-        out, n = [], len(waypoints)
+        def along(x: np.ndarray) -> float:  # how far along the path its point nearest x lies
+            t = np.clip(np.einsum("ij,ij->i", x - path[:-1], seg) / np.maximum(lens, 1e-9) ** 2, 0.0, 1.0)
+            near = path[:-1] + seg * t[:, None]
+            i = int(np.argmin(np.linalg.norm(near - x, axis=1)))
+            return float(lens[:i].sum() + t[i] * lens[i])
+
+        out, n, a = [], len(waypoints), 0.0
         for k, W in enumerate(waypoints):
+            hole = hole_at(W)
+            a = min(total, max(a, self.stride_m * (k + 1) / n, along(hole)))  # never back along the path
             V = W.copy()
-            V[:3, 3] += on_path(a * (k + 1) / n) - hole_at(W)
+            V[:3, 3] += on_path(a) - hole
             out.append(V)
         return out
 

@@ -205,8 +205,9 @@ class TiltAboutLip:
     (`read_upright()`); each waypoint keeps the lip where the flow (and `LipOverTarget`) put it and is
     turned, from upright, by the larger of the flow's own tilt toward the target and the stride's ramp
     from the tilt at the prediction's start (the flow's turn about other axes is not followed: the grasp
-    was planned for this tilt). A prediction whose last lip is not within `over_m` of its goal across
-    keeps the tilt it starts with (nothing poured beside the target); one over it but below the target's
+    was planned for this tilt). A waypoint whose lip is not within `over_m` of its goal across (or of a
+    prediction whose last one is not) keeps the tilt the prediction starts with (nothing poured beside
+    the target); one over it but below the target's
     top + `clear_m` is raised to it first. The flow decides where the lip goes and how fast it tilts
     beyond the stride. Camera only, as `LipOverTarget`; the upright pose None: the waypoints are kept."""
     relaxable = True  # FollowWaypoints drops it for a prediction the arm cannot follow
@@ -241,7 +242,9 @@ class TiltAboutLip:
         a_end = min(goal_rad, max(a0 + np.radians(self.stride_deg), tilt(waypoints[-1]))) if over else a0
         out, n = [], len(waypoints)
         for k, W in enumerate(waypoints):
-            want = float(np.clip(max(tilt(W), a0 + (a_end - a0) * (k + 1) / n), 0.0, goal_rad)) if over else a0
+            here = float(np.linalg.norm(lip(W)[:2] - goal[:2])) < self.over_m  # this waypoint's lip over it
+            want = float(np.clip(max(tilt(W), a0 + (a_end - a0) * (k + 1) / n), 0.0, goal_rad)) \
+                if over and here else a0
             R = Rotation.from_rotvec(axis * want).as_matrix() @ Tu[:3, :3]  # the hand turned from upright
             V = np.eye(4)
             V[:3, :3] = R

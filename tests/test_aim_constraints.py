@@ -204,3 +204,22 @@ def test_each_subtree_carries_its_perception_constraints_unless_asked_for_the_fl
     for e in execute:
         parts = e.constrain.parts if isinstance(e.constrain, Chain) else () if e.constrain is None else (e.constrain,)
         assert tuple(type(c).__name__ for c in parts) == kinds
+
+
+def test_hang_path_lines_a_ring_up_in_front_of_the_tip_rather_than_lifting_it_over_the_stopper_again():
+    from dataclasses import replace
+
+    from bridgeact.skills.ops.hang_on import hang_path
+    from bridgeact.geometry.hang import hang_keypoints, mug_handle, peg_geometry, rest_point, threading_height
+
+    mug, hook = _synthetic_mug(90.0), _synthetic_hook(180.0)
+    P, H0 = peg_geometry(hook), mug_handle(mug)
+    near = P.tip + P.direction * 0.03 + np.cross([0, 0, 1.0], P.direction) * 0.02  # 3 cm out, 2 cm beside
+    near[2] = threading_height(P)
+    H = replace(H0, hole=near)
+    assert max(g[2] for g, _ in hang_keypoints(H, P)) > near[2] + 0.04  # the hang's next leg lifts it again
+    path = hang_path(H, P)
+    assert max(g[2] for g in path) <= near[2] + 1e-9  # lined up at threading height, then in and down
+    assert path[-1] == pytest.approx(rest_point(H, P))
+    far = replace(H0, hole=near + [0, 0, 0.1])
+    assert [list(g) for g in hang_path(far, P)] == [list(g) for g, _ in hang_keypoints(far, P)]

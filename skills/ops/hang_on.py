@@ -207,7 +207,7 @@ class RingAlongHang:
         if seen is None or not waypoints:
             return waypoints
         H, P = seen
-        path = np.array([H.hole, *(g for g, _ in hang_keypoints(H, P))])  # (4, 3) hole positions, world
+        path = np.array([H.hole, *hang_path(H, P)])  # (K, 3) hole positions, world
         seg = np.diff(path, axis=0)
         lens = np.linalg.norm(seg, axis=1)
         total = float(lens.sum())
@@ -239,6 +239,24 @@ class RingAlongHang:
             V[:3, 3] += on_path(a) - hole
             out.append(V)
         return out
+
+
+def hang_path(H, P, reach_m: float = 0.08, capture_m: float = 0.04) -> list[np.ndarray]:
+    """The hole's goals (3,) from where it is (handle ring `H`) to its rest on peg `P`: the hang's next leg
+    (`hang_keypoints`), except in front of the tip near threading height (from the tip to `reach_m` beyond,
+    within `capture_m` of the axis across and in height) but not yet lined up, where `hang_keypoints`
+    would lift it over the stopper again: there it lines up 4 cm beyond the tip first, then slides in."""
+    legs = [g for g, _ in hang_keypoints(H, P)]
+    s, lat = along_peg(H.hole, P)
+    z_in = threading_height(P)
+    if not 0.0 < s < reach_m or lat > capture_m or abs(H.hole[2] - z_in) > capture_m:
+        return legs
+    if float(np.linalg.norm(legs[-1] - rest_point(H, P))) < 1e-9:  # lined up already: the slide leg
+        return legs
+    start = P.tip + P.direction * 0.04
+    start[2] = z_in
+    rest = rest_point(H, P)
+    return [start, np.array([rest[0], rest[1], z_in]), rest]
 
 
 def hang_motion(T: np.ndarray, H, P) -> list[np.ndarray]:

@@ -188,8 +188,8 @@ _SCENES = {  # op → (tool, target, their specs)
     ("hang_on", {"heading": "flow"}, ("RingAlongHang", "RingOntoPeg")),
     ("hang_on", {"aim": "flow", "approach": "flow"}, ("RingAlongPeg",)),
     ("hang_on", {"heading": "flow", "aim": "flow", "approach": "flow"}, ()),
-    ("cut", {}, ("BladeThroughTarget", "StrokeThrough")), ("cut", {"depth": "flow"}, ("BladeThroughTarget",)),
-    ("cut", {"aim": "flow", "depth": "flow"}, ())])
+    ("cut", {}, ("BladeThroughTarget", "StrokeThrough")), ("cut", {"stroke": "flow"}, ("BladeThroughTarget",)),
+    ("cut", {"aim": "flow", "stroke": "flow"}, ())])
 def test_each_subtree_carries_its_perception_constraints_unless_asked_for_the_flows(op, params, kinds):
     from bridgeact.skills.closed_loop import FollowWaypoints
     from bridgeact.skills.constraints import Chain

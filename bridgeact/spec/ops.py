@@ -150,7 +150,7 @@ AFFORDANCES: dict[str, tuple[ParamSpec, ...]] = {
                help="where the blade comes down: through the seen target's centre (the flow's stroke "
                     "shifted across the blade, and along it into 30-80 % of the blade; beside the target, "
                     "the blade kept above its top, so it comes onto it from above), or where the flow puts it"),
-            _P("depth", str, "through", choices=("through", "flow"),
+            _P("stroke", str, "through", choices=("through", "flow"),
                help="how deep the stroke goes: over the seen target, the blade's edge lowered at least 3 cm per "
                     "prediction down to 10 % of the target's seen height above its support plane, or as deep as "
                     "the flow takes it")),

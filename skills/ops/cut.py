@@ -45,7 +45,7 @@ class Cut(FlowOp):
         state.target_points = tgt.points  # the fruit as first seen: the blade's aim
 
     def constraint(self, ctx: SkillContext, state: StepState, step: Step) -> Constraint | None:
-        """The blade over the seen fruit's centre (`aim: target`), then down through it (`depth:
+        """The blade over the seen fruit's centre (`aim: target`), then down through it (`stroke:
         through`); None when both are the flow's."""
         knife, fruit = seen_tool_and_target(ctx, state, step)
 
@@ -53,7 +53,7 @@ class Cut(FlowOp):
             return state.support_z if state.support_z is not None else \
                 (state.target_bottom if state.target_points is not None else None)
         parts = ([BladeThroughTarget(knife, fruit)] if self.value(step, "aim") != "flow" else []) + \
-                ([StrokeThrough(knife, fruit, floor)] if self.value(step, "depth") != "flow" else [])
+                ([StrokeThrough(knife, fruit, floor)] if self.value(step, "stroke") != "flow" else [])
         return None if not parts else parts[0] if len(parts) == 1 else Chain(tuple(parts))
 
     def post_condition(self, ctx: SkillContext, state: StepState, step: Step) -> PostCondition:

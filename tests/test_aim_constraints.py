@@ -102,6 +102,10 @@ def test_stroke_through_lowers_a_shallow_stroke_over_the_fruit_by_a_stride_down_
     beside = StrokeThrough(at, lambda: _fruit((0.46, 0.3)), lambda: 0.0)(shallow, T0)
     assert all(np.allclose(a, b) for a, b in zip(beside, shallow))  # not over the fruit: the flow's
     assert StrokeThrough(at, lambda: fruit, lambda: None)(shallow, T0) == shallow
+    sliding = [V.copy() for V in shallow]
+    for k, V in enumerate(sliding):
+        V[0, 3] += 0.01 * (k + 1)  # still carried 3 cm along: not pressed down yet
+    assert all(np.allclose(a, b) for a, b in zip(StrokeThrough(at, lambda: fruit, lambda: 0.0)(sliding, T0), sliding))
 
 
 def test_slide_along_moves_the_hand_the_steps_way_by_the_flows_travel():

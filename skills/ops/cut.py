@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from bridgeact.geometry.shapes import footprint, knife_parts
 from bridgeact.grounding.rgbd import support_plane
@@ -174,8 +175,9 @@ class BladeThroughTarget:
 @dataclass(frozen=True)
 class StrokeThrough:
     """cut: over the fruit, the stroke goes through it. A prediction whose last waypoint has the blade's
-    edge (its points within 1 cm of its lowest) over the seen fruit (within its half width of the centre)
-    but the edge above the cut-through height (`depth_frac` of the fruit's seen height above `read_floor()`,
+    edge (its points within 1 cm of its lowest) over the seen fruit (some within `over_m` of a seen
+    fruit point, top view), whose hand moves at most `settle_m` across (the flow's stroke, not its
+    carry: an edge pressed down while it still slides does not split the fruit), but the edge above the cut-through height (`depth_frac` of the fruit's seen height above `read_floor()`,
     the support plane) is lowered, ramped over the waypoints, so the edge ends at least `stride_m` lower
     than where the prediction starts, down to that height; never raised, and never below `floor_clear_m`
     over the floor. The flow decides where the stroke goes and when; the fruit how deep it must. Camera
@@ -189,20 +191,23 @@ class StrokeThrough:
     depth_frac: float = 0.1  # below the post-condition's 1 - CUT_THROUGH = 0.2 of the height: a margin
     stride_m: float = 0.03
     floor_clear_m: float = 0.004
+    over_m: float = 0.005  # over the fruit: some of the edge within this of a seen fruit point (top view)
+    settle_m: float = 0.015  # the stroke, not a carry: the hand's horizontal travel over the prediction
 
     def __call__(self, waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
         knife, fruit, floor = self.read_knife(T0), self.read_target(), self.read_floor()
         if knife is None or fruit is None or floor is None or not waypoints or len(knife) < 10 or len(fruit) < 5:
             return waypoints
-        centre, half_w = footprint(fruit)
         top = float(np.percentile(fruit[:, 2], 95))
         goal = max(floor + self.depth_frac * (top - floor), floor + self.floor_clear_m)
         M = waypoints[-1] @ np.linalg.inv(T0)  # T0 → the last waypoint, world frame
         end = knife @ M[:3, :3].T + M[:3, 3]
         low = float(end[:, 2].min())
         edge = end[end[:, 2] <= low + 0.01, :2]
-        if low <= goal or float(np.linalg.norm(edge - centre, axis=1).min()) > half_w:
-            return waypoints  # deep enough, or not over the fruit
+        d, _ = cKDTree(fruit[:, :2]).query(edge, k=1)
+        carry = float(np.linalg.norm(waypoints[-1][:2, 3] - T0[:2, 3]))
+        if low <= goal or float(d.min()) > self.over_m or carry > self.settle_m:
+            return waypoints  # deep enough, not over the fruit, or still carried across it
         want = max(goal, min(low, float(knife[:, 2].min()) - self.stride_m))
         out, n = [], len(waypoints)
         for k, W in enumerate(waypoints):

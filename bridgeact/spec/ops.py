@@ -130,18 +130,30 @@ AFFORDANCES: dict[str, tuple[ParamSpec, ...]] = {
     "pour": (_P("angle_deg", float, 110.0, 45.0, 160.0, help="tilt angle"),
              _P("aim", str, "target", choices=("target", "flow"),
                 help="where the lip ends: over the seen target's near side (the flow's waypoints shifted "
-                     "there), or where the flow puts it")),
+                     "there), or where the flow puts it"),
+             _P("tilt", str, "angle", choices=("angle", "flow"),
+                help="how the held container turns: with its lip over the target, toward it about the lip "
+                     "by at least 30° per prediction until `angle_deg` (the flow's faster tilt kept), or the "
+                     "flow's own rotation")),
     "press": (),
     "hang_on": (_P("heading", str, "peg", choices=("peg", "flow"),
                    help="the held mug's heading: turned so its handle ring's hole lies along the peg "
                         "(perceived), or the flow's own rotation"),
+                _P("approach", str, "peg", choices=("peg", "flow"),
+                   help="the ring's hole along the hang's seen path (up over the stopper, to in front of the "
+                        "tip, along the peg past the stopper, down onto it) at least 8 cm per prediction, or "
+                        "where the flow carries it"),
                 _P("aim", str, "peg", choices=("peg", "flow"),
                    help="near the peg, the ring's hole held on the peg's line (across and in height; "
                         "the flow decides how far along), or where the flow puts it")),
     "cut": (_P("aim", str, "target", choices=("target", "flow"),
                help="where the blade comes down: through the seen target's centre (the flow's stroke "
                     "shifted across the blade, and along it into 30-80 % of the blade; beside the target, "
-                    "the blade kept above its top, so it comes onto it from above), or where the flow puts it"),),
+                    "the blade kept above its top, so it comes onto it from above), or where the flow puts it"),
+            _P("stroke", str, "through", choices=("through", "flow"),
+               help="how deep the stroke goes: over the seen target, the blade's edge lowered at least 3 cm per "
+                    "prediction down to 10 % of the target's seen height above its support plane, or as deep as "
+                    "the flow takes it")),
 }
 
 # open / close of a drawer (not a hinged door): how far the hand pulls it out or pushes it in, along the

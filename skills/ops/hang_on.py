@@ -46,10 +46,12 @@ class HangOn(FlowOp):
         return {"tool_points": tool_pts, "target_points": hook_points(ctx.memory, target.object_id, target.points)}
 
     def constraint(self, ctx: SkillContext, state: StepState, step: Step) -> Constraint | None:
-        """The ring's heading along the peg (`heading: peg`) and its hole on the peg's line (`aim: peg`),
-        the held mug against the hook seen at the step's start; None when both are the flow's."""
+        """The ring's heading along the peg (`heading: peg`), its hole along the hang's path (`approach:
+        peg`) and on the peg's line near it (`aim: peg`), the held mug against the hook seen at the step's
+        start; None when all are the flow's."""
         mug, hook = seen_tool_and_target(ctx, state, step)
         parts = ([RingAlongPeg(mug, hook)] if self.value(step, "heading") != "flow" else []) + \
+                ([RingAlongHang(mug, hook)] if self.value(step, "approach") != "flow" else []) + \
                 ([RingOntoPeg(mug, hook)] if self.value(step, "aim") != "flow" else [])
         return None if not parts else parts[0] if len(parts) == 1 else Chain(tuple(parts))
 
@@ -182,6 +184,79 @@ class RingOntoPeg:
             V[:3, 3] += d
             out.append(V)
         return out
+
+
+@dataclass(frozen=True)
+class RingAlongHang:
+    """hang_on: the ring's hole goes along the hang's path (`hang_keypoints`: from far, up over the
+    stopper, over the point 4 cm beyond the tip and down to threading height; lined up in front of the
+    tip, along the peg past the stopper and down onto its rest), at least `stride_m` along it per
+    prediction (ramped over its waypoints), or as far as the flow carries it where that is farther (the
+    path's point nearest each waypoint's hole); each waypoint is shifted so its hole lies on the path. The learned flow's carry
+    is that of its demonstrations' hook, wherever this one is; the flow decides the pace beyond the stride.
+    Camera only, as `RingAlongPeg` (compose after it: its turn keeps the hole where it is); either not
+    seen: the waypoints are kept."""
+    relaxable = True  # FollowWaypoints drops it for a prediction the arm cannot follow
+
+    read_mug: Callable[[np.ndarray], np.ndarray | None]
+    read_peg: Callable[[], np.ndarray | None]
+    stride_m: float = 0.08
+
+    def __call__(self, waypoints: list[np.ndarray], T0: np.ndarray) -> list[np.ndarray]:
+        seen = _ring_and_peg(self.read_mug, self.read_peg, T0)
+        if seen is None or not waypoints:
+            return waypoints
+        H, P = seen
+        path = np.array([H.hole, *hang_path(H, P)])  # (K, 3) hole positions, world
+        seg = np.diff(path, axis=0)
+        lens = np.linalg.norm(seg, axis=1)
+        total = float(lens.sum())
+        if total < 1e-4:  # at the rest already
+            return waypoints
+
+        def hole_at(W: np.ndarray) -> np.ndarray:  # the hole with the hand at W
+            M = W @ np.linalg.inv(T0)  # T0 → W, world frame
+            return M[:3, :3] @ H.hole + M[:3, 3]
+
+        def on_path(a: float) -> np.ndarray:  # the point `a` metres along the path
+            for p, v, n in zip(path[:-1], seg, lens):
+                if a <= n:
+                    return p + v * a / max(n, 1e-9)
+                a -= n
+            return path[-1]
+
+        def along(x: np.ndarray) -> float:  # how far along the path its point nearest x lies
+            t = np.clip(np.einsum("ij,ij->i", x - path[:-1], seg) / np.maximum(lens, 1e-9) ** 2, 0.0, 1.0)
+            near = path[:-1] + seg * t[:, None]
+            i = int(np.argmin(np.linalg.norm(near - x, axis=1)))
+            return float(lens[:i].sum() + t[i] * lens[i])
+
+        out, n, a = [], len(waypoints), 0.0
+        for k, W in enumerate(waypoints):
+            hole = hole_at(W)
+            a = min(total, max(a, self.stride_m * (k + 1) / n, along(hole)))  # never back along the path
+            V = W.copy()
+            V[:3, 3] += on_path(a) - hole
+            out.append(V)
+        return out
+
+
+def hang_path(H, P, reach_m: float = 0.08, capture_m: float = 0.04) -> list[np.ndarray]:
+    """The hole's goals (3,) from where it is (handle ring `H`) to its rest on peg `P`: the hang's next leg
+    (`hang_keypoints`), except in front of the tip near threading height (from the tip to `reach_m` beyond,
+    within `capture_m` of the axis across and in height) but not yet lined up, where `hang_keypoints`
+    would lift it over the stopper again: there it lines up 4 cm beyond the tip first, then slides in."""
+    legs = [g for g, _ in hang_keypoints(H, P)]
+    s, lat = along_peg(H.hole, P)
+    z_in = threading_height(P)
+    if not 0.0 < s < reach_m or lat > capture_m or abs(H.hole[2] - z_in) > capture_m:
+        return legs
+    if float(np.linalg.norm(legs[-1] - rest_point(H, P))) < 1e-9:  # lined up already: the slide leg
+        return legs
+    start = P.tip + P.direction * 0.04
+    start[2] = z_in
+    rest = rest_point(H, P)
+    return [start, np.array([rest[0], rest[1], z_in]), rest]
 
 
 def hang_motion(T: np.ndarray, H, P) -> list[np.ndarray]:

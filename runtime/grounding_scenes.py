@@ -7,7 +7,10 @@ randomisation, the camera moved by a few centimetres, sometimes depth noise and 
 as if held. Colours are named per split: the train split names them with
 `phrases.TRAIN_COLOUR_WORDS`, the test split with `phrases.TEST_COLOUR_WORDS` (never seen in
 training); a colour is either a word's lexicon colour jittered in Lab or a random RGB, and is named
-by the nearest word of the split's set.
+by the nearest word of the split's set. `--twins SHARE` makes that share of scenes start their
+distractors with a scaled twin (a movable object's type and colour word at 0.6–0.72× or 1.3–1.45×
+its size) — more of the lookalikes that ambiguity and relations turn on; 0 (the default) leaves
+the scenes as they are.
 
 Each frame carries the simulator's labels (seg, labels) and the objects' truth (`SceneObject`s) —
 for training and evaluation only; nothing at run time reads these files.
@@ -84,11 +87,17 @@ def _free_spot(rng: np.random.Generator, t: str, size: dict[str, float], placed:
     return None
 
 
-def sample_scenario(path: Path, split: str, seed: int) -> tuple[Any, dict[str, str]]:
-    """A randomised scenario from `path` → (Scenario, {object id: colour word})."""
+def sample_scenario(path: Path, split: str, seed: int, twins: float = 0.0) -> tuple[Any, dict[str, str]]:
+    """A randomised scenario from `path` → (Scenario, {object id: colour word}). `twins` in [0, 1]:
+    the share of scenes whose first distractor is a scaled twin — a movable object's type and colour
+    word, 0.6–0.72× or 1.3–1.45× its size (drawn from a stream of its own, so `twins=0` gives the
+    default scenes bit for bit)."""
     from bridgeact.runtime.scenario import apply_randomization, parse_scenario
 
+    if not 0.0 <= twins <= 1.0:
+        raise ValueError(f"`twins` must be in [0, 1], got {twins}")
     rng = np.random.default_rng([SPLITS[split], seed, 7])
+    twin_rng = np.random.default_rng([SPLITS[split], seed, 13])
     words = TRAIN_COLOUR_WORDS if split == "train" else TEST_COLOUR_WORDS
     data = yaml.safe_load(path.read_text())
     data.pop("success", None)  # a grounding scene has no task to check (and YAML 1.1 reads `on:` as True)
@@ -101,12 +110,18 @@ def sample_scenario(path: Path, split: str, seed: int) -> tuple[Any, dict[str, s
         else:
             o["color"], names[o["id"]] = _colour(rng, words)
     placed = list(base.objects)
+    twin = twins > 0 and twin_rng.random() < twins and [o for o in placed if o.type in MOVABLE and o.id in names]
     for k in range(int(rng.integers(1, 5))):
-        same = rng.random() < 0.5 and [o for o in placed if o.type in MOVABLE]
-        src = same[int(rng.integers(len(same)))] if same else None
-        t = src.type if src else DISTRACTOR_TYPES[int(rng.integers(len(DISTRACTOR_TYPES)))]
-        scale = float(rng.choice([rng.uniform(0.6, 0.72), rng.uniform(1.3, 1.45)])) if src and rng.random() < 0.5 \
-            else float(rng.uniform(0.8, 1.2))
+        if twin and k == 0:
+            src = twin[int(twin_rng.integers(len(twin)))]
+            t = src.type
+            scale = float(twin_rng.uniform(0.6, 0.72) if twin_rng.random() < 0.5 else twin_rng.uniform(1.3, 1.45))
+        else:
+            same = rng.random() < 0.5 and [o for o in placed if o.type in MOVABLE]
+            src = same[int(rng.integers(len(same)))] if same else None
+            t = src.type if src else DISTRACTOR_TYPES[int(rng.integers(len(DISTRACTOR_TYPES)))]
+            scale = float(rng.choice([rng.uniform(0.6, 0.72), rng.uniform(1.3, 1.45)])) if src and rng.random() < 0.5 \
+                else float(rng.uniform(0.8, 1.2))
         size = _size(t, scale)
         pos = _free_spot(rng, t, size, placed)
         if pos is None:
@@ -114,7 +129,10 @@ def sample_scenario(path: Path, split: str, seed: int) -> tuple[Any, dict[str, s
         oid = f"distractor_{k}"
         d: dict[str, Any] = {"id": oid, "type": t, "position": list(pos), "size": size,
                              "yaw_deg": float(rng.uniform(-180, 180))}
-        if src is not None and rng.random() < 0.35 and src.id in names:
+        if twin and k == 0:
+            rgb = np.clip(np.asarray(src.color) + twin_rng.normal(0, 0.03, 3), 0.02, 0.98)
+            d["color"], names[oid] = [round(float(x), 3) for x in rgb], names[src.id]
+        elif src is not None and rng.random() < 0.35 and src.id in names:
             rgb = np.clip(np.asarray(src.color) + rng.normal(0, 0.03, 3), 0.02, 0.98)
             d["color"], names[oid] = [round(float(x), 3) for x in rgb], names[src.id]  # same word, new paint
         else:
@@ -161,12 +179,14 @@ def render(scn: Any, names: dict[str, str], split: str, seed: int) -> tuple[Obse
         w.close()
 
 
-def scenes(where: str | Path, split: str, count: int, seed: int) -> Iterator[tuple[str, int, Observation, list[SceneObject]]]:
-    """`count` scenes of `split`, scene i from scenario file i mod (number of files), seed `seed + i`."""
+def scenes(where: str | Path, split: str, count: int, seed: int, twins: float = 0.0
+           ) -> Iterator[tuple[str, int, Observation, list[SceneObject]]]:
+    """`count` scenes of `split`, scene i from scenario file i mod (number of files), seed `seed + i`
+    (`twins`: see `sample_scenario`)."""
     files = scenario_files(where)
     for i in range(count):
         path = files[(seed + i) % len(files)]
-        scn, names = sample_scenario(path, split, seed + i)
+        scn, names = sample_scenario(path, split, seed + i, twins)
         obs, objects = render(scn, names, split, seed + i)
         yield path.stem, seed + i, obs, objects
 
@@ -178,10 +198,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--count", type=int, default=100)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", required=True, help="output directory for frame_<seed>.npz files")
+    ap.add_argument("--twins", type=float, default=0.0,
+                    help="share of scenes (0..1) whose first distractor is a scaled same-type, same-word twin")
     a = ap.parse_args(argv)
+    if not 0.0 <= a.twins <= 1.0:
+        ap.exit(2, f"grounding_scenes: --twins must be in [0, 1], got {a.twins}; pass a share such as 0.5.\n")
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    for name, s, obs, objects in scenes(a.scenarios, a.split, a.count, a.seed):
+    for name, s, obs, objects in scenes(a.scenarios, a.split, a.count, a.seed, a.twins):
         save_frame(out / f"frame_{s:06d}.npz", obs, objects, scenario=name, seed=s, split=a.split)
     return 0
 

@@ -84,3 +84,29 @@ def replace_labels(obs):
     from dataclasses import replace
 
     return replace(obs, seg=None, labels=None)
+
+
+def test_twins_add_a_scaled_same_word_lookalike_and_zero_keeps_the_default_scenes():
+    from tests.conftest import ROOT
+
+    from bridgeact.runtime.grounding_scenes import sample_scenario
+    from bridgeact.spec import TYPE_SIZES
+
+    path = ROOT / "scenarios/pickup_mug.yaml"
+    for seed in range(3):
+        plain, plain_names = sample_scenario(path, "train", seed)
+        zero, zero_names = sample_scenario(path, "train", seed, twins=0.0)
+        assert plain_names == zero_names
+        assert [(o.id, o.type, o.position, o.color) for o in plain.objects] == \
+            [(o.id, o.type, o.position, o.color) for o in zero.objects]
+        scn, names = sample_scenario(path, "train", seed, twins=1.0)
+        objs = {o.id: o for o in scn.objects}
+        twin = objs["distractor_0"]
+        same = [o for o in scn.objects if o.id != twin.id and o.type == twin.type and names[o.id] == names[twin.id]
+                and not o.id.startswith("distractor_")]
+        assert same, f"seed {seed}: no object of the twin's type and colour word"
+        ratio = max(v for k, v in twin.size.items() if k != "wall") / \
+            max(v for k, v in TYPE_SIZES[twin.type].items() if k != "wall")
+        assert not 0.75 < ratio < 1.25, f"seed {seed}: twin scale {ratio:.2f} is not an off-catalogue scale"
+    with pytest.raises(ValueError, match="`twins` must be in"):
+        sample_scenario(path, "train", 0, twins=1.5)

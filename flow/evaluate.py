@@ -78,6 +78,36 @@ def write_heldout(samples: Sequence[dict[str, Any]], root: str, source: str = ""
     return man
 
 
+def pick_spread(samples: Sequence[dict[str, Any]], ops: Sequence[str], per_group: int) -> list[dict[str, Any]]:
+    """Up to `per_group` clips of each (op, demonstration) group, evenly spaced along the group (so both
+    cameras and the whole motion are in), in input order; only clips of `ops`."""
+    groups: dict[tuple[str, str], list[int]] = {}
+    for i, s in enumerate(samples):
+        if s["op"] in ops:  # episode "<op>_<seed>_<index>_<camera>": one demonstration per (op, seed, index)
+            groups.setdefault((str(s["op"]), str(s["episode"]).rsplit("_", 1)[0]), []).append(i)
+    keep: list[int] = []
+    for idx in groups.values():
+        n = min(per_group, len(idx))
+        keep += [idx[j] for j in np.linspace(0, len(idx) - 1, n).round().astype(int)]
+    return [samples[i] for i in sorted(set(keep))]
+
+
+def extend_heldout(root: str, samples: Sequence[dict[str, Any]], source: str) -> dict[str, Any]:
+    """Append `samples` to the held-out set at `root`; its clips keep their indices and values (the float16
+    scene round-trips exactly), so figures on them stay comparable. The manifest keeps its build record and
+    lists each part (`parts`: source and index range)."""
+    with open(os.path.join(root, "manifest.json")) as f:
+        old_man = json.load(f)
+    old = load_split(root, "test")
+    parts = old_man.get("parts") or [{"source": old_man.get("source", ""), "start": 0, "n": len(old)}]
+    parts = [*parts, {"source": source, "start": len(old), "n": len(samples)}]
+    man = write_heldout([*old, *samples], root, source="; ".join(p["source"] for p in parts))
+    man.update({k: v for k, v in old_man.items() if k == "build"}, parts=parts)
+    with open(os.path.join(root, "manifest.json"), "w") as f:
+        json.dump(man, f)
+    return man
+
+
 # ----------------------------------------------------------------------------- scoring
 
 def score(predictor: Any, samples: Sequence[dict[str, Any]], n_samples: int, seed: int = 0) -> list[dict[str, float]]:

@@ -218,6 +218,19 @@ def _log(msg: str) -> None:
     print(f"[eval-flow] {msg}", file=sys.stderr, flush=True)
 
 
+def _on_horizon(predictor: Any, horizon: int) -> Any:
+    """`predictor` whose flows (Nq, n, 3) with more frames than the clips' `horizon` (the keypoint baseline's door
+    arcs: one frame per arc step over the whole motion) are cut to `horizon` frames evenly spaced along them."""
+    class _H:
+        def predict(self, q: Any, seed: int = 0) -> np.ndarray:
+            flow = predictor.predict(q, seed)
+            if flow.shape[1] == horizon:
+                return flow
+            return flow[:, np.linspace(0, flow.shape[1] - 1, horizon).round().astype(int)]
+
+    return _H()
+
+
 def _baselines(a: Any) -> list[str]:
     for p, what in ((a.checkpoint, "--checkpoint"), (os.path.join(a.data, "manifest.json"), "--data")):
         if not os.path.exists(p):
@@ -269,7 +282,7 @@ def _score_baselines(a: Any, baselines: Sequence[str], model: Any, cfg: Any, sam
     if "zero" in baselines:
         rows["zero"] = score(_zero_predictor(horizon), samples, 1)
     if "keypoint" in baselines:
-        rows["keypoint"] = score(make_flow("keypoint", horizon=horizon), samples, 1)
+        rows["keypoint"] = score(_on_horizon(make_flow("keypoint", horizon=horizon), horizon), samples, 1)
     if "cvae" in baselines:
         from bridgeact.flow.cvae import CVAEFlow
 

@@ -79,3 +79,14 @@ def test_latency_queries_are_the_closed_loops():
     qs = lat.closed_loop_queries(mix, 128, 8)
     assert all(len(q.tool) == 96 and len(q.target) == 32 and len(q.scene) == 8 for q in qs)
     assert lat.stats([0.001, 0.002, 0.003]) == {"median_ms": 2.0, "p90_ms": 2.8}
+
+
+def test_a_longer_baseline_flow_is_cut_to_the_clip_horizon():
+    from bridgeact.flow.evaluate import _on_horizon
+
+    class _Arc:  # 10 frames, frame t at x = t
+        def predict(self, q, seed=0):
+            return np.broadcast_to(np.arange(10.0)[None, :, None], (2, 10, 3)).copy()
+
+    flow = _on_horizon(_Arc(), 4).predict(None)
+    assert flow.shape == (2, 4, 3) and flow[0, :, 0].tolist() == [0.0, 3.0, 6.0, 9.0]

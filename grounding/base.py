@@ -34,6 +34,9 @@ class Observation:
     # at the measured joints (cf. ROS robot_self_filter). Not privileged: the robot knows itself.
     self_mask: np.ndarray | None = None
     labels: dict[int, str] | None = None  # privileged: seg value → "<object id>" or "<id>/<part>"
+    # The frame this one was cut from (depth masked to a neighbourhood, say): the same camera image, so a
+    # privileged channel that knows the original's segmentation knows this one's. Not privileged itself.
+    derived_from: "Observation | None" = None
 
     def points(self, mask: np.ndarray | None = None, stride: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """Back-project valid depth pixels → world points (N, 3) and colours (N, 3) in [0, 1]."""

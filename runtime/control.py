@@ -13,10 +13,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from ruckig import InputParameter, OutputParameter, Result, Ruckig
+from ruckig import InputParameter, OutputParameter, Result, Ruckig, RuckigError
 from scipy.spatial.transform import Rotation
 
 from bridgeact.runtime.robot import Panda
+
+
+def _flush(xs, tol: float = 1e-12) -> list[float]:
+    """Round-off (|x| < tol) set to zero: Ruckig fails on a target it holds with 1e-17 velocities."""
+    return [0.0 if abs(float(x)) < tol else float(x) for x in xs]
 
 
 @dataclass
@@ -93,8 +98,8 @@ class PoseController:
         a = np.asarray(self.inp.current_acceleration)
         self.R_ref = self.R_ref @ R_delta
         self.inp.current_position = [*c[:3], 0.0, 0.0, 0.0]
-        self.inp.current_velocity = [*v[:3], *(R_delta.T @ v[3:])]
-        self.inp.current_acceleration = [*a[:3], *(R_delta.T @ a[3:])]
+        self.inp.current_velocity = _flush([*v[:3], *(R_delta.T @ v[3:])])
+        self.inp.current_acceleration = _flush([*a[:3], *(R_delta.T @ a[3:])])
         r = Rotation.from_matrix(self.R_ref.T @ T_target[:3, :3]).as_rotvec()
         self.inp.target_position = [*T_target[:3, 3], *r]
         self.inp.target_velocity = [0.0] * 6
@@ -117,7 +122,14 @@ class PoseController:
     # --- per physics step -------------------------------------------------
     def step(self) -> None:
         if self.active:
-            res = self.otg.update(self.inp, self.out)
+            try:
+                res = self.otg.update(self.inp, self.out)
+            except RuckigError:
+                # numerically degenerate input (round-off velocities of 1e-17 at a target it already
+                # holds): Ruckig's synchronisation fails on it; flush round-off and try once more
+                self.inp.current_velocity = _flush(self.inp.current_velocity, 1e-6)
+                self.inp.current_acceleration = _flush(self.inp.current_acceleration, 1e-6)
+                res = self.otg.update(self.inp, self.out)
             if res not in (Result.Working, Result.Finished):
                 raise RuntimeError(f"ruckig failed: {res}")
             self.out.pass_to_input(self.inp)

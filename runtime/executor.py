@@ -311,7 +311,15 @@ def run_steps(scn: Scenario, steps: list[Step], opts: RunOptions) -> dict[str, A
         finally:
             with STOP.protect():
                 if run is not None:
-                    _finish(run, scn, result, interrupted, error)
+                    try:
+                        _finish(run, scn, result, interrupted, error)
+                    except Exception as e:  # noqa: BLE001 - a crash while settling or judging: still a result
+                        log.error("%s seed %s: internal error while finishing the run: %s", scn.name, opts.seed, e)
+                        result["success"] = False
+                        result["failure"] = {**(result.get("failure") or {"step": None, "op": None,
+                                                                           "recoveries_tried": []}),
+                                             "reason": f"internal error while finishing the run: "
+                                                       f"{type(e).__name__}: {str(e)[:300]}"}
                 elif interrupted:
                     result["steps"] = [{"op": s.op, "target": s.target, **({"tool": s.tool} if s.tool else {}),
                                         "status": "NOT_RUN", "recoveries": 0, "recovery_log": [], "sim_time_s": 0.0}

@@ -34,9 +34,12 @@ class Segmentation:
         self._frames.append((weakref.ref(obs), seg, labels))
 
     def __call__(self, obs: Observation) -> tuple[np.ndarray, dict[int, str]]:
-        for ref, seg, labels in reversed(self._frames):
-            if ref() is obs:
-                return seg, labels
+        frame: Observation | None = obs
+        while frame is not None:  # a frame cut from one it handed out (`derived_from`) has its segmentation
+            for ref, seg, labels in reversed(self._frames):
+                if ref() is frame:
+                    return seg, labels
+            frame = frame.derived_from
         raise GroundingError("no simulator segmentation for this frame (not one the robot interface took)")
 
 

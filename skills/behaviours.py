@@ -233,7 +233,7 @@ def observe_region_near(ctx: SkillContext, oid: str, centre_xy: np.ndarray, radi
     p_xy = (p_cam @ obs.T_world_cam[:3, :3].T + obs.T_world_cam[:3, 3])[..., :2]  # (H, W, 2) world
     depth = obs.depth.copy()
     depth[np.linalg.norm(p_xy - np.asarray(centre_xy)[:2], axis=-1) > radius_m] = np.nan
-    return ctx.grounder.ground(replace(obs, depth=depth), oid, ctx.text(oid))
+    return ctx.grounder.ground(replace(obs, depth=depth, derived_from=obs), oid, ctx.text(oid))
 
 
 def sample_queries(tool_pts: np.ndarray, target_pts: np.ndarray, n_queries: int,

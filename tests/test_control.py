@@ -71,3 +71,16 @@ def test_ik_refines_to_a_millimetre(world):
     T[:3, 3] += [0.05, -0.1, -0.15]
     res = world.robot.ik(T)
     assert res.ok and res.pos_err_m <= 1e-3
+
+
+def test_a_target_it_holds_with_round_off_velocity_does_not_fail(world):
+    """Ruckig's synchronisation raises on a target equal to the current pose with 1e-17 velocities (the
+    input a hold after a reached phase gives it); the controller flushes the round-off and finishes."""
+    c = world.controller
+    c.reset_to_robot()
+    T = c.commanded()
+    c.set_target(T, check=False)
+    c.inp.current_velocity = [0, 0, -2.775557561562891e-17, 2.220446049250313e-16, 7.7e-31, -7.66e-17]
+    for _ in range(5):
+        world.step()
+    assert c.done and np.linalg.norm(c.commanded()[:3, 3] - T[:3, 3]) < 1e-9

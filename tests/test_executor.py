@@ -96,3 +96,19 @@ def test_cli_and_run_options_share_their_defaults():
         assert opts[key] == run[key] == value
         if key != "renderer":
             assert regress[key] == value
+
+
+def test_a_crash_while_finishing_the_run_is_its_failure_not_the_suites(monkeypatch):
+    """An exception while the run settles or is judged (after the tick loop) still gives the run's result,
+    failed with the reason, so a regress suite goes on to the next run."""
+    from bridgeact.runtime import executor
+    from tests.conftest import ROOT
+
+    def boom(*args):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(executor, "_finish", boom)
+    scn = load_scenario(ROOT / "scenarios/press_button.yaml")
+    r = run_steps(scn, scn.steps, RunOptions(seed=0, policy="scripted"))
+    assert r["success"] is False and r["wall_time_s"] > 0
+    assert r["failure"]["reason"] == "internal error while finishing the run: RuntimeError: boom"

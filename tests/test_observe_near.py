@@ -26,3 +26,25 @@ def test_observe_region_near_crops_the_view_to_the_radius():
     d = np.linalg.norm(seen["pts"][:, :2] - [0.1, 0.05], axis=1)
     assert len(d) > 20 and d.max() <= 0.08 + 1e-6
     assert len(obs.points()[0]) == H * W  # the observation itself is left whole
+
+
+def test_the_oracle_grounds_a_frame_cut_from_one_the_interface_took():
+    """The privileged segmentation channel knows a frame derived from one it saw (the oracle column of
+    a place's after-release check); a frame it never saw stays unknown."""
+    import pytest
+
+    from bridgeact.grounding.base import GroundingError
+    from bridgeact.runtime.interface import Segmentation
+
+    H, W = 4, 5
+    obs = Observation(rgb=np.zeros((H, W, 3), np.uint8), depth=np.ones((H, W), np.float32), K=np.eye(3),
+                      T_world_cam=np.eye(4))
+    seg = np.zeros((H, W), np.int32)
+    channel = Segmentation()
+    channel.keep(obs, seg, {0: "cup"})
+    from dataclasses import replace
+
+    cut = replace(obs, depth=np.full((H, W), np.nan, np.float32), derived_from=obs)
+    assert channel(cut)[1] == {0: "cup"}
+    with pytest.raises(GroundingError):
+        channel(replace(obs, depth=obs.depth.copy()))

@@ -20,7 +20,7 @@ from typing import Callable, Iterator
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from bridgeact.geometry.articulation import LEAF_TILT_MIN_RAD
+from bridgeact.geometry.leaf import LEAF_TILT_MIN_RAD
 from bridgeact.geometry.shapes import fit_circle
 from bridgeact.skills.poses import interpolate
 

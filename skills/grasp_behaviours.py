@@ -15,7 +15,8 @@ from dataclasses import replace
 import numpy as np
 from py_trees.common import Status
 
-from bridgeact.geometry.articulation import PRISMATIC_WORDS, is_hinged, leaf_bar
+from bridgeact.geometry.articulation import PRISMATIC_WORDS, is_hinged
+from bridgeact.geometry.leaf import leaf_bar
 from bridgeact.grounding.base import GroundingError, Region
 from bridgeact.skills.approach import approach_legs, phase_limit_s, scene_cloud, scene_top
 from bridgeact.skills.behaviours import StepBehaviour

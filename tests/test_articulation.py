@@ -74,7 +74,7 @@ def _open_oven(open_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def test_tilted_leaf_gives_the_bar_and_the_bottom_hinge():
-    from bridgeact.geometry.articulation import leaf_bar, tilted_leaf
+    from bridgeact.geometry.leaf import leaf_bar, tilted_leaf
 
     for deg in (25.0, 35.0):
         pts, bar, n = _open_oven(np.radians(deg))

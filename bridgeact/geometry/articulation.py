@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from bridgeact.geometry.leaf import tilted_leaf, unit
+
 DOOR_RANGE_RAD = np.pi / 2  # prior: a hinged door's travel is a quarter turn (fractions are of it)
 
 
@@ -28,10 +30,6 @@ class Hinge:
     normal: np.ndarray  # (3,) unit door normal, pointing from the door toward the handle (outward)
     kind: str  # "side" | "bottom"
     radius: float  # handle distance from the hinge line
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / max(float(np.linalg.norm(v)), 1e-9)
 
 
 def door_plane(pts: np.ndarray, handle: np.ndarray, rng: np.random.Generator | None = None,
@@ -51,7 +49,7 @@ def door_plane(pts: np.ndarray, handle: np.ndarray, rng: np.random.Generator | N
         n = np.cross(b - a, c - a)
         if np.linalg.norm(n) < 1e-6:
             continue
-        n = _unit(n)
+        n = unit(n)
         d = float(n @ a)
         off = float(n @ handle) - d
         if off < 0:
@@ -99,8 +97,8 @@ def estimate_hinge(pts: np.ndarray, handle: np.ndarray) -> Hinge | None:
         return None
     n, d, inl = fit
     h = np.cross([0.0, 0.0, 1.0], n)
-    h = _unit(h) if np.linalg.norm(h) > 0.2 else np.array([0.0, 1.0, 0.0])  # in-plane, horizontal
-    v = _unit(np.cross(n, h))  # in-plane, "up" along the door
+    h = unit(h) if np.linalg.norm(h) > 0.2 else np.array([0.0, 1.0, 0.0])  # in-plane, horizontal
+    v = unit(np.cross(n, h))  # in-plane, "up" along the door
     if v[2] < 0:
         v = -v
     P = pts[inl]
@@ -118,7 +116,7 @@ def estimate_hinge(pts: np.ndarray, handle: np.ndarray) -> Hinge | None:
     else:  # by the top edge: hinged at the bottom
         point, axis, kind = foot + v * low, h, "bottom"
     point = point + axis * float((handle - point) @ axis)  # level with the handle
-    return Hinge(point, _unit(axis), n, kind, float(np.linalg.norm((handle - point) - axis * ((handle - point) @ axis))))
+    return Hinge(point, unit(axis), n, kind, float(np.linalg.norm((handle - point) - axis * ((handle - point) @ axis))))
 
 
 def carcass_front(pts: np.ndarray, door_inliers: np.ndarray) -> np.ndarray | None:
@@ -145,7 +143,7 @@ def carcass_front(pts: np.ndarray, door_inliers: np.ndarray) -> np.ndarray | Non
     sel = np.abs(np.angle(np.exp(1j * (yaw4 - (edges[k] + edges[k + 1]) / 2)))) < np.radians(20)
     yaw = float(np.angle(np.mean(np.exp(1j * yaw4[sel])))) / 4.0
     c = rest.mean(0)
-    toward = _unit(np.array([-c[0], -c[1], 0.0]))
+    toward = unit(np.array([-c[0], -c[1], 0.0]))
     cands = [np.array([np.cos(yaw + q), np.sin(yaw + q), 0.0]) for q in np.arange(4) * np.pi / 2]
     return max(cands, key=lambda x: float(x @ toward))
 
@@ -154,8 +152,8 @@ def opening_angle(hinge: Hinge, front: np.ndarray) -> float:
     """The door normal's turn (rad, ≥ 0) from the closed door's normal (the carcass front's, the
     bottom-hinged door's tilted down about the hinge by its opening)."""
     a = hinge.axis
-    n0 = _unit(front - a * float(front @ a))
-    n1 = _unit(hinge.normal - a * float(hinge.normal @ a))
+    n0 = unit(front - a * float(front @ a))
+    n1 = unit(hinge.normal - a * float(hinge.normal @ a))
     return float(np.arccos(np.clip(n0 @ n1, -1.0, 1.0)))
 
 
@@ -203,7 +201,7 @@ def door_state(pts: np.ndarray, handle: np.ndarray) -> tuple[Hinge, float] | Non
     front = carcass_front(pts, fit[2]) if fit is not None else None
     if front is None:  # no carcass face seen: the prior that furniture faces the robot base
         front = np.array([-hinge.point[0], -hinge.point[1], 0.0])
-        front = _unit(front) if np.linalg.norm(front) > 1e-6 else np.array([-1.0, 0.0, 0.0])
+        front = unit(front) if np.linalg.norm(front) > 1e-6 else np.array([-1.0, 0.0, 0.0])
     return hinge, opening_angle(hinge, front)
 
 
@@ -270,8 +268,8 @@ def door_top_edge(pts: np.ndarray, hinge: Hinge, toward: np.ndarray,
     perp = rel - along[:, None] * a
     r = np.linalg.norm(perp, axis=1)
     t = toward - hinge.point
-    t = _unit(t - a * float(t @ a))
-    up = _unit(np.array([0.0, 0.0, 1.0]) - a * a[2])
+    t = unit(t - a * float(t @ a))
+    up = unit(np.array([0.0, 0.0, 1.0]) - a * a[2])
     sgn = 1.0 if float(np.cross(up, t) @ a) >= 0 else -1.0  # the opening sense: from upright toward `toward`
     ang = np.arctan2((np.cross(t, perp) @ a) * sgn, perp @ t)  # signed from `toward`, + = further open
     strip = np.abs(along - float((toward - hinge.point) @ a)) < 0.08
@@ -280,7 +278,7 @@ def door_top_edge(pts: np.ndarray, hinge: Hinge, toward: np.ndarray,
         return None
     edge = float(np.percentile(r[sel], 98))
     rim = sel & (r > edge - 0.02)
-    u = _unit(perp[rim].mean(axis=0))
+    u = unit(perp[rim].mean(axis=0))
     return u, edge, float(np.arccos(np.clip(u @ up, -1.0, 1.0)))
 
 
@@ -294,7 +292,7 @@ def push_contact(pts: np.ndarray, toward: np.ndarray, hinge: Hinge,
     if seen is None:
         return None
     u, edge, angle = seen
-    w = _unit(np.cross(hinge.axis, u))
+    w = unit(np.cross(hinge.axis, u))
     w = w if w[2] > 0 else -w  # the inner face faces up on an opened bottom-hinged door
     base = hinge.point + hinge.axis * float((toward - hinge.point) @ hinge.axis)
     # the edge points lie mid-leaf: the inner face is half the leaf's thickness above them
@@ -312,99 +310,3 @@ def push_keypoints(contact: np.ndarray, face_normal: np.ndarray, hinge: Hinge, s
     arc = [hinge.point + Rotation.from_rotvec(hinge.axis * sign * turn_rad * k / n).as_matrix() @ r
            for k in range(1, n + 1)]
     return [contact + np.array([0.0, 0.0, clearance_m]), contact, *arc]
-
-
-
-# --- a bottom-hinged door swung part open: its leaf tilts, the handle bar under its top edge --------
-
-LEAF_TILT_MIN_RAD = np.radians(15.0)  # a front tilted less than this below level is upright (closed, or side-hinged)
-BAR_OFF_LEAF_M = 0.075  # prior: a bar's centre stands this far off the leaf face seen from above-front
-BAR_BELOW_TOP_M = 0.035  # prior: a bar's centre lies this far below the leaf's top edge, along the leaf
-
-
-def door_face_normal(pts: np.ndarray, toward: np.ndarray, bin_m: float = 0.005, depth_m: float = 0.12,
-                     tilts_deg: tuple[float, ...] = tuple(np.arange(0.0, 62.6, 2.5)),
-                     turns_deg: tuple[float, ...] = tuple(range(-30, 35, 5)),
-                     span_m: float = 0.08) -> tuple[np.ndarray, float, float]:
-    """The outward normal of the largest face at the front of an object's points (N, 3, world):
-    among directions turned up to ±30° about the vertical from `toward` (3,, horizontal: the way the
-    front faces as seen) and tilted 0–62.5° down, the one along which the front `depth_m` of the points
-    stacks the most of all its points into one `bin_m` slab that spans `span_m` or more both ways
-    within it (a door leaf seen face-on, not an edge). A bottom-hinged door opened by θ faces θ down;
-    a closed door or a side-hinged one faces level.
-    → (unit normal n (3,), its tilt below level (rad), the face's offset n·x (m))."""
-    t = np.array([toward[0], toward[1], 0.0])
-    base = float(np.arctan2(t[1], t[0]))
-    c = pts.mean(axis=0)
-    nb = int(round(depth_m / bin_m))
-    scored = []
-    for tilt in np.radians(tilts_deg):
-        for turn in np.radians(turns_deg):
-            n = np.array([np.cos(base + turn) * np.cos(tilt), np.sin(base + turn) * np.cos(tilt), -np.sin(tilt)])
-            s = (pts - c) @ n
-            top = float(s.max())
-            counts = np.histogram(s, bins=nb, range=(top - depth_m, top))[0]
-            k = int(counts.argmax())
-            scored.append((float(counts[k]) / len(pts), n, float(tilt), top - depth_m + (k + 0.5) * bin_m))
-    scored.sort(key=lambda x: -x[0])
-    for _, n, tilt, off in scored:
-        slab = pts[np.abs((pts - c) @ n - off) < bin_m]
-        if len(slab) < 20:
-            continue
-        side = _unit(np.cross([0.0, 0.0, 1.0], n))
-        up = np.cross(n, side)
-        if np.ptp(slab @ side) >= span_m and np.ptp(slab @ up) >= span_m:
-            return n, tilt, float(n @ c) + off
-    n = _unit(t)
-    return n, 0.0, float(np.max(pts @ n))
-
-
-@dataclass
-class Leaf:
-    """A door leaf tilted down at an object's front (world frame): its outward normal `n`, the tilt
-    below level (rad: a bottom-hinged door's opening angle), the face's offset `face` (n·x), the
-    horizontal hinge direction `axis` and `up` along the leaf (square to both), and its points."""
-
-    n: np.ndarray
-    tilt: float
-    face: float
-    axis: np.ndarray
-    up: np.ndarray
-    points: np.ndarray
-
-
-def tilted_leaf(pts: np.ndarray) -> Leaf | None:
-    """The object's (N, 3, world) front face where it tilts down by `LEAF_TILT_MIN_RAD` or more (a
-    bottom-hinged door part open, `door_face_normal`), else None."""
-    c = pts.mean(axis=0)
-    n, tilt, face = door_face_normal(pts, -c)
-    if tilt < LEAF_TILT_MIN_RAD:
-        return None
-    axis = _unit(np.cross([0.0, 0.0, 1.0], n))
-    up = np.cross(n, axis)
-    up = up if up[2] > 0 else -up
-    leaf = pts[np.abs(pts @ n - face) < 0.01]
-    return Leaf(n, tilt, face, axis, up, leaf) if len(leaf) >= 20 else None
-
-
-def leaf_bar(pts: np.ndarray, camera: np.ndarray, width_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """The handle bar of a bottom-hinged door swung part open, from the object's points (N, 3, world)
-    alone: the bar hangs under the tilted leaf, out of a camera's view from above. The leaf is the
-    front face tilted down (`door_face_normal`); the bar lies `BAR_BELOW_TOP_M` below the leaf's seen
-    top edge and `BAR_OFF_LEAF_M` out from its face, centred on the object's width — its seen span
-    along the hinge, or the end nearer the `camera` (3,) plus half the type's `width_m` where the far
-    part is hidden. → (bar centre (3,), bar axis (3,, horizontal), leaf normal n (3,, outward)) or None
-    where the front is not a tilted leaf."""
-    leaf = tilted_leaf(pts)
-    if leaf is None:
-        return None
-    axis, up, n, face = leaf.axis, leaf.up, leaf.n, leaf.face
-    top = float(np.percentile(leaf.points @ up, 98))
-    c = pts.mean(axis=0)
-    lo, hi = (float(v) for v in np.percentile(pts @ axis, [1, 99]))
-    if hi - lo >= 0.9 * width_m:
-        mid = 0.5 * (lo + hi)
-    else:  # the far part of the width is hidden: from the seen end nearer the camera
-        mid = lo + 0.5 * width_m if (camera - c) @ axis < 0 else hi - 0.5 * width_m
-    centre = mid * axis + (top - BAR_BELOW_TOP_M) * up + (face + BAR_OFF_LEAF_M) * n
-    return centre, axis, n

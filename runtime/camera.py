@@ -31,6 +31,11 @@ def load_egl(cid: int) -> bool:
         return False
 
 
+def focal_px(spec: CameraSpec) -> float:
+    """The pinhole focal length (px) of `spec`'s image: its vertical field of view over its height."""
+    return (spec.height / 2) / math.tan(math.radians(spec.fov_deg) / 2)
+
+
 def look_at_pose(eye, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
     eye, target, up = (np.asarray(v, dtype=float) for v in (eye, target, up))
     f = target - eye
@@ -58,7 +63,7 @@ class Camera:
         self.set_pose(spec.position, spec.look_at)
         W, H = spec.width, spec.height
         self.proj = p.computeProjectionMatrixFOV(spec.fov_deg, W / H, spec.near, spec.far)
-        fy = (H / 2) / math.tan(math.radians(spec.fov_deg) / 2)
+        fy = focal_px(spec)
         self.K = np.array([[fy, 0, W / 2], [0, fy, H / 2], [0, 0, 1.0]])
 
     def set_pose(self, eye, target) -> None:

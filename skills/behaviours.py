@@ -225,14 +225,11 @@ def observe_region_near(ctx: SkillContext, oid: str, centre_xy: np.ndarray, radi
     from dataclasses import replace
 
     obs = ctx.robot.observe()
-    H, W = obs.depth.shape
-    vs, us = np.mgrid[0:H, 0:W]
-    z = obs.depth.astype(np.float64)
-    fx, fy, cx, cy = obs.K[0, 0], obs.K[1, 1], obs.K[0, 2], obs.K[1, 2]
-    p_cam = np.stack([(us - cx) * z / fx, (vs - cy) * z / fy, z], axis=-1)  # (H, W, 3) camera frame
-    p_xy = (p_cam @ obs.T_world_cam[:3, :3].T + obs.T_world_cam[:3, 3])[..., :2]  # (H, W, 2) world
+    valid = np.isfinite(obs.depth) & (obs.depth > 0)
+    pts, _ = obs.points(valid)  # (N, 3) world, one per valid pixel in row-major order
+    far = np.linalg.norm(pts[:, :2] - np.asarray(centre_xy)[:2], axis=1) > radius_m
     depth = obs.depth.copy()
-    depth[np.linalg.norm(p_xy - np.asarray(centre_xy)[:2], axis=-1) > radius_m] = np.nan
+    depth.ravel()[np.flatnonzero(valid.ravel())[far]] = np.nan
     return ctx.grounder.ground(replace(obs, depth=depth, derived_from=obs), oid, ctx.text(oid))
 
 

@@ -132,3 +132,8 @@ class Chain:
         for c in self.parts:
             waypoints = c(waypoints, T0)
         return waypoints
+
+
+def chained(parts: list[Constraint]) -> Constraint | None:
+    """An op's switched-on constraints as one: None (none on), the one, or a `Chain` of them in order."""
+    return None if not parts else parts[0] if len(parts) == 1 else Chain(tuple(parts))

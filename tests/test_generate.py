@@ -336,9 +336,7 @@ def test_view_check_matches_the_rendered_image():
             obs = w.observe()
         finally:
             w.close()
-        eye, H, W = np.asarray(scn.camera.position), scn.camera.height, scn.camera.width
-        R = view._look_at(eye, np.asarray(scn.camera.look_at, float))
-        f = (H / 2) / math.tan(math.radians(scn.camera.fov_deg) / 2)
+        eye = np.asarray(scn.camera.position)
         for o in scn.objects:
             if o.type in G.FURNITURE_TYPES and (o.joint or {}).get("start", 0.0) > 0.02:
                 continue  # an open door or drawer reaches out of the closed box
@@ -346,8 +344,7 @@ def test_view_check_matches_the_rendered_image():
             vv, uu = np.nonzero(np.isin(obs.seg, vals))
             if len(uu) < 20:
                 continue
-            pc = (view.box_points(o) - eye) @ R
-            u, v = f * pc[:, 0] / pc[:, 2] + W / 2, f * pc[:, 1] / pc[:, 2] + H / 2
+            u, v, _ = view.project(scn.camera, view.box_points(o))
             assert np.percentile(uu, 2) >= u.min() - 3 and np.percentile(uu, 98) <= u.max() + 3, (s.file, o.id)
             assert np.percentile(vv, 2) >= v.min() - 3 and np.percentile(vv, 98) <= v.max() + 3, (s.file, o.id)
             checked += 1

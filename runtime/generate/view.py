@@ -8,28 +8,17 @@ Occlusion by other objects or the arm is not checked (the layout keeps the task 
 """
 from __future__ import annotations
 
-import math
 from typing import Any, Iterable
 
 import numpy as np
 
+from bridgeact.runtime.camera import focal_px, look_at_pose
 from bridgeact.runtime.generate import geometry as G
 from bridgeact.spec import ObjectSpec
 
 MIN_INSIDE = 0.9  # share of an object's box points that must project inside the image
 MARGIN_PX = 6  # ... at least this far from the image border
 GRID = np.linspace(0.0, 1.0, 4)
-
-
-def _look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """R_world_cam (columns: image right, image down, view direction), as runtime/camera.py's look_at_pose."""
-    f = target - eye
-    f = f / np.linalg.norm(f)
-    r = np.cross(f, [0.0, 0.0, 1.0])
-    if np.linalg.norm(r) < 1e-6:
-        r = np.cross(f, [0.0, 1.0, 0.0])
-    r = r / np.linalg.norm(r)
-    return np.stack([r, np.cross(f, r), f], axis=1)
 
 
 def box_points(o: ObjectSpec) -> np.ndarray:
@@ -42,16 +31,20 @@ def box_points(o: ObjectSpec) -> np.ndarray:
     return lo + g * (hi - lo)
 
 
+def project(camera: Any, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """World points `pts` (N, 3) → pixel columns u, rows v and depths z (N,) in `camera`'s image (a
+    CameraSpec), runtime/camera.py's pinhole model and pose."""
+    T = look_at_pose(camera.position, camera.look_at)  # T_world_cam: x right, y down, z forward
+    p_cam = (pts - T[:3, 3]) @ T[:3, :3]  # (N, 3) camera frame
+    f, z = focal_px(camera), p_cam[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return f * p_cam[:, 0] / z + camera.width / 2, f * p_cam[:, 1] / z + camera.height / 2, z
+
+
 def inside_share(camera: Any, pts: np.ndarray) -> float:
     """Share of the world points `pts` (N, 3) that project inside `camera`'s image (a CameraSpec)."""
-    eye = np.asarray(camera.position, float)
-    R = _look_at(eye, np.asarray(camera.look_at, float))
-    p_cam = (pts - eye) @ R  # (N, 3) in the camera frame: x right, y down, z forward
+    u, v, z = project(camera, pts)
     W, H = camera.width, camera.height
-    f = (H / 2) / math.tan(math.radians(camera.fov_deg) / 2)
-    z = p_cam[:, 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        u, v = f * p_cam[:, 0] / z + W / 2, f * p_cam[:, 1] / z + H / 2
     ok = (z > camera.near) & (u >= MARGIN_PX) & (u <= W - MARGIN_PX) & (v >= MARGIN_PX) & (v <= H - MARGIN_PX)
     return float(ok.mean())
 

@@ -15,7 +15,7 @@ from scipy.spatial import cKDTree
 from bridgeact.geometry.shapes import footprint, knife_parts
 from bridgeact.grounding.rgbd import support_plane
 from bridgeact.skills.behaviours import held_model_points, seen_tool_and_target
-from bridgeact.skills.constraints import Chain, Constraint
+from bridgeact.skills.constraints import Constraint, chained
 from bridgeact.skills.context import SkillContext
 from bridgeact.skills.grasp import GraspCandidate
 from bridgeact.skills.plugin import Behaviour, FlowOp, PostCondition
@@ -55,7 +55,7 @@ class Cut(FlowOp):
                 (state.target_bottom if state.target_points is not None else None)
         parts = ([BladeThroughTarget(knife, fruit)] if self.value(step, "aim") != "flow" else []) + \
                 ([StrokeThrough(knife, fruit, floor)] if self.value(step, "stroke") != "flow" else [])
-        return None if not parts else parts[0] if len(parts) == 1 else Chain(tuple(parts))
+        return chained(parts)
 
     def post_condition(self, ctx: SkillContext, state: StepState, step: Step) -> PostCondition:
         def cut_at(T: np.ndarray) -> str | None:

@@ -16,7 +16,7 @@ from bridgeact.geometry.hang import (STOPPER_CLEAR_M, VIEW_KEY, along_peg, handl
                                      mug_handle, peg_geometry, rest_point, threaded, threading_height, turn_to_peg)
 from bridgeact.grounding.base import GroundingError, Region
 from bridgeact.skills.behaviours import held_model_points, observe_region, seen_tool_and_target
-from bridgeact.skills.constraints import Chain, Constraint
+from bridgeact.skills.constraints import Constraint, chained
 from bridgeact.skills.context import SkillContext
 from bridgeact.skills.grasp import GraspCandidate, chain_reach, grasp_pose
 from bridgeact.skills.plugin import Behaviour, FlowOp, PostCondition
@@ -53,7 +53,7 @@ class HangOn(FlowOp):
         parts = ([RingAlongPeg(mug, hook)] if self.value(step, "heading") != "flow" else []) + \
                 ([RingAlongHang(mug, hook)] if self.value(step, "approach") != "flow" else []) + \
                 ([RingOntoPeg(mug, hook)] if self.value(step, "aim") != "flow" else [])
-        return None if not parts else parts[0] if len(parts) == 1 else Chain(tuple(parts))
+        return chained(parts)
 
     def post_condition(self, ctx: SkillContext, state: StepState, step: Step) -> PostCondition:
         def on_peg() -> str | None:  # the ring's hole at its rest on the peg, or the peg through the ring past

@@ -68,7 +68,8 @@ def on_support(ctx: SkillContext, state: StepState, step: Step, xy_tol: float, z
         tool = held_model_points(ctx.read("/held_model"), step.tool, ctx.robot.tcp())  # in the hand: its model
         if tool is None:  # let go: seen over the support and about it (a lookalike elsewhere cannot answer)
             try:
-                tool = observe_region_near(ctx, step.tool, footprint(tgt)[0], footprint(tgt)[1] + NEAR_M).points
+                centre, radius = footprint(tgt)
+                tool = observe_region_near(ctx, step.tool, centre, radius + NEAR_M).points
             except GroundingError as e:
                 return str(e)
         surface, hollow = support_height(tgt)  # a plate's top, or a bowl's floor

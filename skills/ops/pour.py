@@ -12,7 +12,7 @@ from scipy.spatial.transform import Rotation
 from bridgeact.geometry.shapes import pour_lip, rim_geometry
 from bridgeact.grounding.base import Region
 from bridgeact.skills.behaviours import held_or_seen_tool
-from bridgeact.skills.constraints import Chain, Constraint
+from bridgeact.skills.constraints import Constraint, chained
 from bridgeact.skills.context import SkillContext
 from bridgeact.skills.grasp import MAX_OPEN_M, GraspCandidate, chain_reach
 from bridgeact.skills.plugin import Behaviour, FlowOp, PostCondition
@@ -45,7 +45,7 @@ class Pour(FlowOp):
         parts = ([LipOverTarget(tool, target, upright)] if self.value(step, "aim") != "flow" else []) + \
                 ([TiltAboutLip(tool, target, upright, float(self.value(step, "angle_deg")))]
                  if self.value(step, "tilt") != "flow" else [])
-        return None if not parts else parts[0] if len(parts) == 1 else Chain(tuple(parts))
+        return chained(parts)
 
     def post_condition(self, ctx: SkillContext, state: StepState, step: Step) -> PostCondition:
         need = float(self.value(step, "angle_deg")) - TILT_SLACK_DEG
